@@ -1,0 +1,34 @@
+# lmesim developer entry points. Everything runs inside .venv, created on demand.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+OUT ?= runs/default
+
+.PHONY: run test lint validate bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+run: $(STAMP)
+	$(BIN)/lmesim run examples/conduction_plate.toml --out $(OUT)
+
+test: $(STAMP)
+	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/python -m pytest
+
+validate: $(STAMP)
+	$(BIN)/python -m lmesim.cases.validate --out runs/validate --report docs/validation.md
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/bench_basis.py
+	$(BIN)/python benchmarks/bench_assembly.py
+
+lint: $(STAMP)
+	$(BIN)/ruff check src tests benchmarks
+
+clean:
+	rm -rf $(VENV) runs .pytest_cache

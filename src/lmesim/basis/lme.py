@@ -1,0 +1,216 @@
+"""Local Maximum Entropy basis: values and gradients at arbitrary points.
+
+See :mod:`lmesim.basis.kernels` for the equations (3.16)-(3.21). This module adds
+the neighbour search, warm starts and the error reporting.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.spatial import Delaunay, QhullError, cKDTree
+
+from lmesim.basis.kernels import (
+    STATUS_NOT_CONVERGED,
+    STATUS_SINGULAR,
+    STATUS_TOO_FEW,
+    lme_evaluate,
+)
+from lmesim.basis.neighbours import find_neighbours, support_radius
+
+#: Default truncation tolerance of the support radius (formulation notes §1).
+DEFAULT_SUPPORT_TOL = 1e-10
+#: Default dimensionless Newton tolerance on |r| (relative to h).
+DEFAULT_NEWTON_TOL = 1e-14
+
+
+class BasisError(ValueError):
+    """The LME basis cannot be evaluated at a point; the message names it."""
+
+
+@dataclass
+class ShapeFunctions:
+    """LME values and gradients at ``m`` points, stored CSR by point.
+
+    Attributes
+    ----------
+    offsets : (m + 1,) int64
+    indices : (nnz,) int64 node index of each entry
+    values : (nnz,) p_a(x_q)
+    grads : (nnz, d) grad p_a(x_q), 1/m
+    n_nodes : number of nodes (columns)
+    lam : (m, d) converged scaled multipliers (warm start for the next call)
+    iterations : (m,) Newton iterations used
+    """
+
+    offsets: np.ndarray
+    indices: np.ndarray
+    values: np.ndarray
+    grads: np.ndarray
+    n_nodes: int
+    lam: np.ndarray
+    iterations: np.ndarray
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def n_points(self) -> int:
+        return self.offsets.shape[0] - 1
+
+    @property
+    def dim(self) -> int:
+        return self.grads.shape[1]
+
+    def neighbour_counts(self) -> np.ndarray:
+        """(m,) number of nodes in each point's neighbourhood."""
+        return np.diff(self.offsets)
+
+    def row_of_entry(self) -> np.ndarray:
+        """(nnz,) the point each CSR entry belongs to."""
+        return np.repeat(np.arange(self.n_points), self.neighbour_counts())
+
+    def _csr(self, data: np.ndarray) -> sp.csr_matrix:
+        return sp.csr_matrix((data, self.indices, self.offsets), shape=(self.n_points, self.n_nodes))
+
+    def matrix(self) -> sp.csr_matrix:
+        """(m, n) sparse matrix of values: ``u(x_q) = (N @ u)[q]``."""
+        if "N" not in self._cache:
+            self._cache["N"] = self._csr(self.values)
+        return self._cache["N"]
+
+    def grad_matrix(self, k: int) -> sp.csr_matrix:
+        """(m, n) sparse matrix of d p_a / d x_k."""
+        key = f"G{k}"
+        if key not in self._cache:
+            self._cache[key] = self._csr(np.ascontiguousarray(self.grads[:, k]))
+        return self._cache[key]
+
+    def interpolate(self, nodal: np.ndarray) -> np.ndarray:
+        """Values at the points of a nodal field (n,) or (n, c) -> (m,) or (m, c)."""
+        return self.matrix() @ nodal
+
+    def gradient(self, nodal: np.ndarray) -> np.ndarray:
+        """Gradient at the points: (n,) -> (m, d); (n, c) -> (m, c, d)."""
+        g = [self.grad_matrix(k) @ nodal for k in range(self.dim)]
+        return np.stack(g, axis=-1)
+
+
+class LMEBasis:
+    """LME shape functions over a node set (eqs 3.19-3.20).
+
+    Parameters
+    ----------
+    nodes : (n, d) node positions, metres
+    gamma : locality parameter gamma = beta h^2 (dimensionless, > 0)
+    support_tol : shape function truncation value TOL: neighbours are the nodes
+        within ``h sqrt(-ln TOL / gamma)``
+    newton_tol : tolerance on the dimensionless residual |r| of the multiplier
+        problem (scaled with h, as the gradients' consistency requires)
+    max_iter : Newton iterations before a point is reported as not converged
+    """
+
+    def __init__(
+        self,
+        nodes: np.ndarray,
+        gamma: float = 1.8,
+        support_tol: float = DEFAULT_SUPPORT_TOL,
+        newton_tol: float = DEFAULT_NEWTON_TOL,
+        max_iter: int = 100,
+    ):
+        self.nodes = np.ascontiguousarray(nodes, dtype=float)
+        if self.nodes.ndim != 2:
+            raise BasisError(f"nodes must be (n, d), got shape {self.nodes.shape}")
+        if not gamma > 0:
+            raise BasisError(f"gamma must be > 0, got {gamma}")
+        if not 0 < support_tol < 1:
+            raise BasisError(f"support_tol must be in (0, 1), got {support_tol}")
+        if not newton_tol > 0:
+            raise BasisError(f"newton_tol must be > 0, got {newton_tol}")
+        self.gamma = float(gamma)
+        self.support_tol = float(support_tol)
+        self.newton_tol = float(newton_tol)
+        self.max_iter = int(max_iter)
+        self.tree = cKDTree(self.nodes)
+
+    @property
+    def dim(self) -> int:
+        return self.nodes.shape[1]
+
+    def neighbourhoods(self, points: np.ndarray, h: np.ndarray,
+                       required: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """CSR neighbour lists ``(offsets, indices)`` of ``points`` (m, d) with lengths ``h``."""
+        radius = support_radius(h, self.gamma, self.support_tol)
+        return find_neighbours(self.tree, points, radius, required)
+
+    def evaluate(
+        self,
+        points: np.ndarray,
+        h: np.ndarray | float,
+        required: np.ndarray | None = None,
+        lam0: np.ndarray | None = None,
+        neighbours: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> ShapeFunctions:
+        """Shape functions and gradients at ``points``.
+
+        Parameters
+        ----------
+        points : (m, d) evaluation points, metres
+        h : (m,) or scalar characteristic length, metres
+        required : (m, r) node indices always kept in the neighbourhood (host
+            simplex vertices), -1 for none
+        lam0 : (m, d) warm start for the scaled multipliers (default zeros)
+        neighbours : precomputed ``(offsets, indices)``, reused as they are
+
+        Raises
+        ------
+        BasisError
+            naming the first point that is outside the hull of its neighbours,
+            has a degenerate neighbourhood or did not converge.
+        """
+        points = np.ascontiguousarray(np.atleast_2d(points), dtype=float)
+        m, d = points.shape
+        if d != self.dim:
+            raise BasisError(f"points are {d}D but the nodes are {self.dim}D")
+        h = np.ascontiguousarray(np.broadcast_to(np.asarray(h, dtype=float), (m,)))
+        if np.any(~(h > 0)):
+            q = int(np.argmin(h > 0))
+            raise BasisError(f"point {q} at {points[q].tolist()} has h = {h[q]} (must be > 0)")
+        offsets, indices = neighbours if neighbours is not None else self.neighbourhoods(
+            points, h, required)
+        lam = np.zeros((m, d)) if lam0 is None else np.array(lam0, dtype=float, copy=True)
+        gamma = np.full(m, self.gamma)
+        values, grads, status, iters = lme_evaluate(
+            points, h, gamma, self.nodes, offsets, indices, lam, self.newton_tol, self.max_iter
+        )
+        if np.any(status):
+            q = int(np.flatnonzero(status)[0])
+            raise BasisError(self._explain(points, offsets, indices, status, q))
+        return ShapeFunctions(offsets, indices, values, grads, self.nodes.shape[0], lam, iters)
+
+    def _explain(self, points, offsets, indices, status, q) -> str:
+        nbr = indices[offsets[q]:offsets[q + 1]]
+        where = f"point {q} at {np.round(points[q], 12).tolist()} m"
+        nfail = int(np.count_nonzero(status))
+        tail = f" ({nfail} point(s) failed)"
+        if status[q] == STATUS_TOO_FEW:
+            return (f"{where} has {nbr.size} neighbour nodes, fewer than d+1 = {self.dim + 1}; "
+                    f"raise support_tol's radius or add nodes{tail}")
+        if not _inside_hull(self.nodes[nbr], points[q]):
+            return (f"{where} lies outside the convex hull of its {nbr.size} neighbour nodes; "
+                    f"LME is defined on conv X only{tail}")
+        if status[q] == STATUS_SINGULAR:
+            return f"{where} has a degenerate neighbourhood ({nbr.size} nodes){tail}"
+        assert status[q] == STATUS_NOT_CONVERGED
+        return (f"{where}: the LME multiplier did not converge in {self.max_iter} Newton "
+                f"iterations (gamma = {self.gamma}){tail}")
+
+
+def _inside_hull(nbr_nodes: np.ndarray, x: np.ndarray) -> bool:
+    """Whether ``x`` lies inside (or on) the convex hull of ``nbr_nodes``."""
+    if nbr_nodes.shape[1] == 1:
+        return bool(nbr_nodes.min() - 1e-12 <= x[0] <= nbr_nodes.max() + 1e-12)
+    try:
+        return bool(Delaunay(nbr_nodes).find_simplex(x, tol=1e-12) >= 0)
+    except QhullError:
+        return False

@@ -1,0 +1,77 @@
+"""Neighbourhoods of evaluation points: nodes within the LME support radius.
+
+The support radius follows formulation notes §1 (the corrected eq. 3.22): a node
+``x_a`` is a neighbour of a point with characteristic length ``h`` when
+``|x - x_a| < h sqrt(-ln(TOL) / gamma)``, i.e. where ``p_a`` can exceed ``TOL``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from lmesim.basis.kernels import merge_required
+
+
+def support_radius(h: np.ndarray, gamma: np.ndarray | float, tol: float) -> np.ndarray:
+    """Support radius ``h sqrt(-ln tol / gamma)`` (metres), per point.
+
+    Parameters
+    ----------
+    h : (m,) characteristic lengths, metres
+    gamma : scalar or (m,) locality parameters (dimensionless, > 0)
+    tol : truncation tolerance on the shape function value, 0 < tol < 1
+    """
+    return np.asarray(h, dtype=float) * np.sqrt(-np.log(tol) / np.asarray(gamma, dtype=float))
+
+
+def find_neighbours(
+    tree: cKDTree,
+    points: np.ndarray,
+    radius: np.ndarray,
+    required: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes within ``radius`` of each point, as CSR ``(offsets, indices)``.
+
+    Parameters
+    ----------
+    tree : KD-tree over the nodes, (n, d)
+    points : (m, d) evaluation points, metres
+    radius : (m,) support radii, metres
+    required : (m, r) int node indices that must be included (host simplex
+        vertices, so that each point lies in its neighbourhood's hull); -1 = none.
+
+    Returns
+    -------
+    offsets : (m + 1,) int64; indices : (nnz,) int64 (within a row, sorted by distance)
+    """
+    points = np.atleast_2d(np.asarray(points, dtype=float))
+    m = points.shape[0]
+    n = tree.n
+    radius = np.broadcast_to(np.asarray(radius, dtype=float), (m,))
+    # Guess k, then grow it only for the rows whose k-th neighbour is still inside.
+    k = min(n, 32)
+    pending = np.arange(m)
+    row_parts: list[np.ndarray] = []
+    node_parts: list[np.ndarray] = []
+    while pending.size:
+        dk, ik = tree.query(points[pending], k=k, distance_upper_bound=float(radius[pending].max()))
+        dk = np.asarray(dk).reshape(pending.size, -1)
+        ik = np.asarray(ik).reshape(pending.size, -1)
+        inside = dk < radius[pending, None]
+        full = inside[:, -1] & (k < n)
+        keep = inside & ~full[:, None]
+        row_parts.append(np.broadcast_to(pending[:, None], keep.shape)[keep])
+        node_parts.append(ik[keep])
+        pending = pending[full]
+        k = min(n, 2 * k)
+    row_of = np.concatenate(row_parts) if row_parts else np.zeros(0, dtype=np.int64)
+    nodes_of = np.concatenate(node_parts) if node_parts else np.zeros(0, dtype=np.int64)
+    order = np.argsort(row_of, kind="stable")
+    indices = nodes_of[order].astype(np.int64)
+    counts = np.bincount(row_of, minlength=m)
+    offsets = np.zeros(m + 1, dtype=np.int64)
+    np.cumsum(counts, out=offsets[1:])
+    if required is not None:
+        offsets, indices = merge_required(offsets, indices, np.asarray(required, dtype=np.int64))
+    return offsets, indices

@@ -1,0 +1,76 @@
+"""Material points: one struct-of-arrays container with named fields.
+
+Every per-point quantity (position, integration weight, characteristic length,
+and later the internal variables of the constitutive update) is one named numpy
+array whose first axis runs over the material points. Adding a field never
+changes the layout of the others, so later solvers attach their state here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+
+
+class MaterialPoints:
+    """Struct-of-arrays store of material-point data.
+
+    Parameters
+    ----------
+    x : (m, d) reference positions, metres
+    weight : (m,) integration weights, m^3 (plane strain: per metre of depth;
+        axisymmetric: per full turn, ``2 pi r dA``; 1D: per m^2 of section)
+    h : (m,) characteristic length of the host simplex, metres (section 4.3)
+    simplex : (m,) index of the host simplex
+    """
+
+    def __init__(self, x: np.ndarray, weight: np.ndarray, h: np.ndarray, simplex: np.ndarray):
+        self._fields: dict[str, np.ndarray] = {}
+        self.add("x", np.asarray(x, dtype=float))
+        self.add("weight", np.asarray(weight, dtype=float))
+        self.add("h", np.asarray(h, dtype=float))
+        self.add("simplex", np.asarray(simplex, dtype=np.int64))
+
+    @property
+    def count(self) -> int:
+        """Number of material points."""
+        return self._fields["x"].shape[0]
+
+    def add(self, name: str, values: np.ndarray) -> np.ndarray:
+        """Attach (or replace) the field ``name``; its first axis must be ``count``."""
+        values = np.asarray(values)
+        if self._fields and values.shape[0] != self.count:
+            raise ValueError(
+                f"field {name!r} has {values.shape[0]} rows, expected {self.count} material points"
+            )
+        self._fields[name] = values
+        return values
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        try:
+            return self._fields[name]
+        except KeyError:
+            raise KeyError(f"no material-point field {name!r} (have {sorted(self._fields)})") from None
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._fields
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._fields)
+
+    @property
+    def x(self) -> np.ndarray:
+        return self._fields["x"]
+
+    @property
+    def weight(self) -> np.ndarray:
+        return self._fields["weight"]
+
+    @property
+    def h(self) -> np.ndarray:
+        return self._fields["h"]
+
+    @property
+    def simplex(self) -> np.ndarray:
+        return self._fields["simplex"]
