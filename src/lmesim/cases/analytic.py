@@ -1,0 +1,66 @@
+"""Closed-form reference solutions used by the validation cases and the tests."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def slab_step_temperature(x: np.ndarray, t: np.ndarray | float, length: float, diffusivity: float,
+                          initial: float, imposed: float, terms: int = 400) -> np.ndarray:
+    """Slab ``0 <= x <= L`` at ``initial`` K, face x = 0 held at ``imposed`` K from t = 0,
+    face x = L insulated (the conduction test of section 4.4, formulation notes §4).
+
+    ``T = T1 + (T0 - T1) sum_n 4/((2n+1) pi) sin(k_n x) exp(-k_n^2 alpha t)``,
+    ``k_n = (2n+1) pi / (2L)``. Returns an array of shape broadcast(x, t), K.
+    """
+    x = np.asarray(x, dtype=float)
+    t = np.asarray(t, dtype=float)
+    n = np.arange(terms)
+    k = (2 * n + 1) * np.pi / (2.0 * length)
+    shape = np.broadcast_shapes(x.shape, t.shape)
+    xb = np.broadcast_to(x, shape)[..., None]
+    tb = np.broadcast_to(t, shape)[..., None]
+    series = np.sum(4.0 / ((2 * n + 1) * np.pi) * np.sin(k * xb) * np.exp(-k**2 * diffusivity * tb),
+                    axis=-1)
+    return imposed + (initial - imposed) * series
+
+
+def lame_cylinder(r: np.ndarray, r_in: float, r_out: float, p_in: float, young: float,
+                  poisson: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Thick-walled cylinder under internal pressure, plane strain (u_z = 0).
+
+    Returns ``(u_r (m), sigma_rr (Pa), sigma_tt (Pa))`` at radii ``r`` (m).
+    """
+    r = np.asarray(r, dtype=float)
+    a = p_in * r_in**2 / (r_out**2 - r_in**2)
+    b = a * r_out**2
+    srr = a - b / r**2
+    stt = a + b / r**2
+    u = (1.0 + poisson) / young * ((1.0 - 2.0 * poisson) * a * r + b / r)
+    return u, srr, stt
+
+
+def cantilever_timoshenko(x: np.ndarray, length: float, depth: float, load: float, young: float,
+                          poisson: float) -> np.ndarray:
+    """Timoshenko cantilever, plane strain, parabolic shear load P (N/m) at x = L.
+
+    Beam ``0 <= x <= L``, ``-D/2 <= y <= D/2``, clamped (exactly) at x = 0.
+    Returns displacements (k, 2), m, at points ``x`` (k, 2).
+    """
+    e = young / (1.0 - poisson**2)
+    nu = poisson / (1.0 - poisson)
+    inertia = depth**3 / 12.0
+    xx, yy = x[:, 0], x[:, 1]
+    ux = -load * yy / (6 * e * inertia) * ((6 * length - 3 * xx) * xx + (2 + nu) * (yy**2 - depth**2 / 4))
+    uy = load / (6 * e * inertia) * (3 * nu * yy**2 * (length - xx) + (4 + 5 * nu) * depth**2 * xx / 4
+                                      + (3 * length - xx) * xx**2)
+    return np.column_stack([ux, uy])
+
+
+def cantilever_stress(x: np.ndarray, length: float, depth: float, load: float) -> tuple[np.ndarray, np.ndarray]:
+    """(sigma_xx, sigma_xy) of the Timoshenko cantilever, Pa."""
+    inertia = depth**3 / 12.0
+    xx, yy = x[:, 0], x[:, 1]
+    sxx = -load * (length - xx) * yy / inertia
+    sxy = load / (2 * inertia) * (depth**2 / 4 - yy**2)
+    return sxx, sxy

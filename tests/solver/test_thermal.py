@@ -1,0 +1,87 @@
+"""Conduction: the plate of section 4.4 against the exact Fourier series."""
+
+import numpy as np
+import pytest
+
+from lmesim.basis.body import BodyBasis
+from lmesim.cases.analytic import slab_step_temperature
+from lmesim.geometry.discretization import Discretization
+from lmesim.geometry.nodesets import rectangle_nodes
+from lmesim.geometry.regions import boundary_point_mask, node_mask
+from lmesim.solver.conditions import BoundaryFlux, Convection, NodalValue, time_grid
+from lmesim.solver.thermal import ThermalProblem
+
+LENGTH, DEPTH = 0.30, 0.10
+RHO, CAP, COND = 7850.0, 500.0, 46.0
+ALPHA = COND / (RHO * CAP)
+T0, T1 = 293.15, 793.15
+
+
+def _plate(nx, ny, perturbation=0.0, gamma=1.8):
+    disc = Discretization.build(rectangle_nodes([0, 0], [LENGTH, DEPTH], [nx, ny], perturbation, 5))
+    bb = BodyBasis.build(disc, gamma)
+    return ThermalProblem(bb, RHO, CAP, COND, [NodalValue(node_mask(disc, "x_min"), T1)])
+
+
+def test_probes_within_one_percent_of_the_rise_at_all_times():
+    problem = _plate(30, 10)
+    xs = np.array([0.05, 0.10, 0.20])
+    probes = problem.bb.probe_shape_functions(np.column_stack([xs, np.full(3, 0.05)]))
+    worst = 0.0
+    temp = np.full(problem.bb.disc.n_nodes, T0)
+    for t, temp in problem.transient(temp, time_grid(7200.0, 10.0, 0.2, 1.1)):
+        exact = slab_step_temperature(xs, t, LENGTH, ALPHA, T0, T1)
+        worst = max(worst, np.abs(probes.interpolate(temp) - exact).max())
+    assert worst < 0.01 * (T1 - T0)
+
+
+def _l2_error_at(problem, t_end, dt):
+    """L2 error (K) at t_end with Richardson-extrapolated backward Euler (removes O(dt))."""
+    coarse = fine = None
+    for step, store in ((2 * dt, "coarse"), (dt, "fine")):
+        temp = np.full(problem.bb.disc.n_nodes, T0)
+        for _, temp in problem.transient(temp, np.arange(0.0, t_end + 1e-9, step)):
+            pass
+        if store == "coarse":
+            coarse = temp
+        else:
+            fine = temp
+    extrapolated = 2 * fine - coarse
+    mp = problem.bb.disc.points
+    exact = slab_step_temperature(mp.x[:, 0], t_end, LENGTH, ALPHA, T0, T1)
+    diff = problem.bb.sf.interpolate(extrapolated) - exact
+    return np.sqrt(np.sum(mp.weight * diff**2) / mp.weight.sum())
+
+
+def test_spatial_convergence_rate_is_two():
+    sizes = [6, 12, 24]
+    errors = [_l2_error_at(_plate(n, max(2, n // 3)), 1800.0, 2.0) for n in sizes]
+    rate = np.polyfit(np.log(LENGTH / np.array(sizes)), np.log(errors), 1)[0]
+    assert 1.8 < rate < 2.3, (errors, rate)
+
+
+def test_steady_flux_and_convection_balance():
+    # Flux q into x = 0, convection to T_air on x = L: steady T is linear in x.
+    disc = Discretization.build(rectangle_nodes([0, 0], [LENGTH, DEPTH], [12, 4], 0.25, 1))
+    bb = BodyBasis.build(disc, 1.8)
+    q, h, t_air = 5000.0, 25.0, 300.0
+    problem = ThermalProblem(
+        bb, RHO, CAP, COND,
+        fluxes=[BoundaryFlux(boundary_point_mask(disc, "x_min"), q)],
+        convections=[Convection(boundary_point_mask(disc, "x_max"), h, t_air)],
+    )
+    temp = problem.steady()
+    x = disc.points.x[:, 0]
+    exact = t_air + q / h + q * (LENGTH - x) / COND
+    assert np.abs(bb.sf.interpolate(temp) - exact).max() < 1e-8 * exact.max()
+
+
+@pytest.mark.parametrize("gamma", [0.8, 1.8, 4.0])
+def test_steady_linear_field_is_exact_on_irregular_nodes(gamma):
+    disc = Discretization.build(rectangle_nodes([0, 0], [1.0, 1.0], [6, 6], 0.3, 9))
+    bb = BodyBasis.build(disc, gamma)
+    problem = ThermalProblem(bb, 1.0, 1.0, 3.0, [
+        NodalValue(node_mask(disc, "x_min"), 400.0), NodalValue(node_mask(disc, "x_max"), 300.0)])
+    temp = problem.steady()
+    exact = 400.0 - 100.0 * disc.points.x[:, 0]
+    assert np.abs(bb.sf.interpolate(temp) - exact).max() < 1e-9
