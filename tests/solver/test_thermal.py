@@ -28,8 +28,8 @@ def test_probes_within_one_percent_of_the_rise_at_all_times():
     xs = np.array([0.05, 0.10, 0.20])
     probes = problem.bb.probe_shape_functions(np.column_stack([xs, np.full(3, 0.05)]))
     worst = 0.0
-    temp = np.full(problem.bb.disc.n_nodes, T0)
-    for t, temp in problem.transient(temp, time_grid(7200.0, 10.0, 0.2, 1.1)):
+    initial = np.full(problem.bb.disc.n_nodes, T0)
+    for t, temp in problem.transient(initial, time_grid(7200.0, 10.0, 0.2, 1.1)):
         exact = slab_step_temperature(xs, t, LENGTH, ALPHA, T0, T1)
         worst = max(worst, np.abs(probes.interpolate(temp) - exact).max())
     assert worst < 0.01 * (T1 - T0)
@@ -37,15 +37,12 @@ def test_probes_within_one_percent_of_the_rise_at_all_times():
 
 def _l2_error_at(problem, t_end, dt):
     """L2 error (K) at t_end with Richardson-extrapolated backward Euler (removes O(dt))."""
-    coarse = fine = None
-    for step, store in ((2 * dt, "coarse"), (dt, "fine")):
-        temp = np.full(problem.bb.disc.n_nodes, T0)
-        for _, temp in problem.transient(temp, np.arange(0.0, t_end + 1e-9, step)):
-            pass
-        if store == "coarse":
-            coarse = temp
-        else:
-            fine = temp
+    finals = []
+    for step in (2 * dt, dt):
+        initial = np.full(problem.bb.disc.n_nodes, T0)
+        *_, (_, final) = problem.transient(initial, np.arange(0.0, t_end + 1e-9, step))
+        finals.append(final)
+    coarse, fine = finals
     extrapolated = 2 * fine - coarse
     mp = problem.bb.disc.points
     exact = slab_step_temperature(mp.x[:, 0], t_end, LENGTH, ALPHA, T0, T1)
