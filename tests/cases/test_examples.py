@@ -1,0 +1,33 @@
+"""Every shipped example passes `lmesim check` and runs (reduced where needed)."""
+
+import json
+
+import pytest
+
+from lmesim.cases.registry import shipped_cases
+from lmesim.cases.runner import check_case, run_case
+
+#: Reduced settings per example for CI (the full runs are `make validate`).
+REDUCED = {
+    "conduction_plate": {"time": {"end_s": 1800.0}},
+}
+
+NAMES = [name for name, _, _ in shipped_cases()]
+
+
+def test_examples_exist():
+    assert {"conduction_plate", "patch_test", "lame_cylinder"} <= set(NAMES)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_example_checks_and_runs(name, tmp_path):
+    path = dict((n, p) for n, p, _ in shipped_cases())[name]
+    check_case(path)
+    summary = run_case(path, tmp_path / name, REDUCED.get(name), progress=False)
+    assert summary["status"] == "completed"
+    assert json.loads((tmp_path / name / "summary.json").read_text())["status"] == "completed"
+    metrics = summary["metrics"]
+    if name == "conduction_plate":
+        assert metrics["max_probe_error_percent_of_rise"] < 1.0
+    if name == "patch_test":
+        assert metrics["F_error_L2_relative"] < 1e-10
