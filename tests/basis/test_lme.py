@@ -112,3 +112,18 @@ def test_support_radius_truncation_controls_neighbours():
     assert errors[1e-6] < 100 * 1e-6
     assert errors[1e-8] < 100 * 1e-8
     assert errors[1e-8] < 0.05 * errors[1e-6]
+
+
+def test_sliver_simplex_converges_from_barycentric_guess():
+    # A sliver tetrahedron: h = cbrt(volume) is tiny, its vertices lie 10+ h away and
+    # plain Newton from lam = 0 stalls on underflowed weights.
+    verts = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.5, 0.5, 0.004]])
+    others = np.array([[2.0, 2.0, 2.0], [-1.0, 2.0, -1.0], [2.0, -1.0, 1.0]])
+    nodes = np.vstack([verts, others])
+    volume = abs(np.linalg.det(verts[1:] - verts[0])) / 6.0
+    x = np.array([[0.3, 0.3, 0.001]])
+    basis = LMEBasis(nodes, 1.8, max_iter=30)
+    sf = basis.evaluate(x, volume ** (1 / 3), required=np.arange(4)[None, :])
+    assert abs(sf.values.sum() - 1.0) < 1e-12
+    assert np.abs(sf.interpolate(nodes) - x).max() < 1e-12
+    assert np.abs(sf.gradient(nodes)[0] - np.eye(3)).max() < 1e-8

@@ -183,6 +183,24 @@ class LMEBasis:
         values, grads, status, iters = lme_evaluate(
             points, h, gamma, self.nodes, offsets, indices, lam, self.newton_tol, self.max_iter
         )
+        if np.any(status) and required is not None and np.shape(required)[1] == d + 1:
+            # Retry from the multiplier that reproduces the host simplex's barycentric
+            # coordinates (exact when only its vertices are neighbours): needed for
+            # slivers, whose small h puts the vertices 10+ h away and underflows p_a.
+            bad = np.flatnonzero(status)
+            guess = _barycentric_multiplier(points[bad], h[bad], self.nodes, np.asarray(required)[bad],
+                                            self.gamma)
+            sub_off = np.concatenate([[0], np.cumsum(offsets[bad + 1] - offsets[bad])])
+            sub_idx = np.concatenate([indices[offsets[q]:offsets[q + 1]] for q in bad])
+            v2, g2, st2, it2 = lme_evaluate(points[bad], h[bad], gamma[bad], self.nodes, sub_off, sub_idx,
+                                            guess, self.newton_tol, self.max_iter)
+            for j, q in enumerate(bad):
+                if st2[j] == 0:
+                    values[offsets[q]:offsets[q + 1]] = v2[sub_off[j]:sub_off[j + 1]]
+                    grads[offsets[q]:offsets[q + 1]] = g2[sub_off[j]:sub_off[j + 1]]
+                    lam[q] = guess[j]
+                    iters[q] = it2[j]
+            status[bad] = st2
         if np.any(status):
             q = int(np.flatnonzero(status)[0])
             raise BasisError(self._explain(points, offsets, indices, status, q))
@@ -204,6 +222,24 @@ class LMEBasis:
         assert status[q] == STATUS_NOT_CONVERGED
         return (f"{where}: the LME multiplier did not converge in {self.max_iter} Newton "
                 f"iterations (gamma = {self.gamma}){tail}")
+
+
+def _barycentric_multiplier(points: np.ndarray, h: np.ndarray, nodes: np.ndarray, simplex: np.ndarray,
+                            gamma: float) -> np.ndarray:
+    """Scaled multipliers for which the simplex vertices get their barycentric weights.
+
+    Solves ``lam . (y_a - y_0) = log(b_a / b_0) + gamma (|y_a|^2 - |y_0|^2)``, a = 1..d,
+    with ``y_a = (x - x_a) / h``. points: (k, d); simplex: (k, d+1). Returns (k, d).
+    """
+    verts = nodes[simplex]  # (k, d+1, d)
+    y = (points[:, None, :] - verts) / h[:, None, None]
+    t = np.transpose(verts[:, 1:, :] - verts[:, :1, :], (0, 2, 1))  # (k, d, d)
+    lam_b = np.linalg.solve(t, (points - verts[:, 0, :])[..., None])[..., 0]  # (k, d)
+    bary = np.clip(np.column_stack([1.0 - lam_b.sum(axis=1), lam_b]), 1e-300, None)
+    a = y[:, 1:, :] - y[:, :1, :]  # (k, d, d)
+    sq = np.sum(y**2, axis=2)
+    rhs = np.log(bary[:, 1:] / bary[:, :1]) + gamma * (sq[:, 1:] - sq[:, :1])
+    return np.ascontiguousarray(np.linalg.solve(a, rhs[..., None])[..., 0])
 
 
 def _inside_hull(nbr_nodes: np.ndarray, x: np.ndarray) -> bool:
