@@ -41,11 +41,10 @@ def bench(target_points: int) -> dict:
     ke = stiffness_matrix(bb, p2, 200e9, 0.3)
     t7 = time.perf_counter()
     fixed2 = np.repeat(fixed, 2)
-    try:
+    solve2 = float("nan")
+    if disc.points.count <= 200_000:  # SuperLU fill-in makes the 1e6 elastic solve impractical here
         DirichletSystem(ke, fixed2).solve(np.ones(2 * disc.n_nodes), np.zeros(fixed2.sum()))
         solve2 = time.perf_counter() - t7
-    except MemoryError:
-        solve2 = float("nan")
     return dict(points=disc.points.count, nodes=disc.n_nodes, basis=t1 - t0, pattern1=t2 - t1,
                 assemble1=t4 - t3, solve1=t5 - t4, nnz1=p1.nnz, pattern2=t6 - t5, assemble2=t7 - t6,
                 solve2=solve2, nnz2=p2.nnz, neighbours=float(bb.sf.neighbour_counts().mean()))

@@ -32,7 +32,7 @@ def bench(dim: int, target_points: int, gamma: float) -> dict:
     t0 = time.perf_counter()
     nbr = basis.neighbourhoods(mp.x, mp.h, required)
     t1 = time.perf_counter()
-    sf = basis.evaluate(mp.x, mp.h, neighbours=nbr)
+    sf = basis.evaluate(mp.x, mp.h, required=required, neighbours=nbr)
     t2 = time.perf_counter()
     warm = basis.evaluate(mp.x, mp.h, neighbours=nbr, lam0=sf.lam)
     t3 = time.perf_counter()
