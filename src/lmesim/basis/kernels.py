@@ -49,16 +49,7 @@ def _solve_small(a, b, d):  # pragma: no cover - compiled
             for k in range(j):
                 t -= a[i, k] * a[j, k]
             a[i, j] = t / s
-    for i in range(d):
-        t = b[i]
-        for k in range(i):
-            t -= a[i, k] * b[k]
-        b[i] = t / a[i, i]
-    for i in range(d - 1, -1, -1):
-        t = b[i]
-        for k in range(i + 1, d):
-            t -= a[k, i] * b[k]
-        b[i] = t / a[i, i]
+    _cholesky_solve(a, b, d)
     return True
 
 

@@ -330,9 +330,10 @@ mid-line): **{plate_err:.2f} K = {plate_pct:.2f} % of the 500 K rise** (requirem
 
 The coarse 15 x 5 set misses the 1 % mark in the first seconds, when the imposed
 step is sharper than its spacing can carry (the thesis saw a "small difference"
-on its coarse set too), and so, barely, does one material point per triangle.
-From 30 x 10 with 3 or more points per triangle, regular or perturbed, every
-configuration is inside 1 %.
+on its coarse set too). At 30 x 10, regular or perturbed by 0.2 spacing, with 1,
+3 or 6 material points per triangle, every configuration stays inside 1 %; the
+strongly perturbed set (0.4 spacing) peaks at about 1.1 % in the first seconds,
+then falls back inside. All curves are on the exact ones after the first minute.
 
 ### Spatial convergence
 
