@@ -7,7 +7,7 @@ regions, probes) before any output exists; ``execute`` then solves and writes.
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -54,7 +54,6 @@ class Setup:
     problem: Any = None
     probes: ShapeFunctions | None = None
     node_values: ShapeFunctions | None = None
-    extra: dict = field(default_factory=dict)
 
 
 def _nodes(case: Case) -> tuple[np.ndarray, np.ndarray | None]:
@@ -96,14 +95,9 @@ def _affine_component(amap: np.ndarray, i: int):
     return lambda x, t: x @ row
 
 
-def _components(case: Case) -> list[str]:
-    if case["geometry"]["kind"] == "axisymmetric":
-        return ["r", "z"]
-    return ["x", "y", "z"][: _dim(case)]
-
-
-def _dim(case: Case) -> int:
-    return {"segment": 1, "rectangle": 2, "box": 3, "rz_section": 2}.get(case["geometry"]["shape"], 0)
+def _components(disc: Discretization) -> list[str]:
+    """Displacement component names: r, z (axisymmetric) or x, y, z (planar)."""
+    return ["r", "z"] if disc.kind == "axisymmetric" else ["x", "y", "z"][: disc.dim]
 
 
 def prepare(case: Case, build_basis: bool = True) -> Setup:
@@ -116,7 +110,7 @@ def prepare(case: Case, build_basis: bool = True) -> Setup:
     except GeometryError as exc:
         raise CaseError(f"{src}: [geometry] {exc}") from None
     setup = Setup(case, disc)
-    comps = ["r", "z"] if disc.kind == "axisymmetric" else ["x", "y", "z"][: disc.dim]
+    comps = _components(disc)
     for probe in case.probes:
         if len(probe["point"]) != disc.dim:
             raise CaseError(f"{src}: [[probe]] {probe['name']!r} point must have {disc.dim} coordinates")
@@ -162,7 +156,6 @@ def prepare(case: Case, build_basis: bool = True) -> Setup:
             else:
                 bc_objects.append(Traction(points_in, [
                     _value(bc[f"{c}_Pa"], where, src) if c in given else 0.0 for c in comps]))
-    setup.extra["bcs"] = bc_objects
     if case.probes:
         host = locate(disc, np.array([p["point"] for p in case.probes], dtype=float))
         if np.any(host < 0):
@@ -324,7 +317,7 @@ def _plot_final(path: Path, disc: Discretization, values: np.ndarray, label: str
 
 def _run_elastic(setup: Setup, out: Path) -> dict[str, Any]:
     case, disc, bb, problem = setup.case, setup.disc, setup.bb, setup.problem
-    comps = _components(case)
+    comps = _components(disc)
     names = [p["name"] for p in case.probes]
     columns = [f"u_{c}_m:{n}" for n in names for c in comps] + ["u_max_m", "von_mises_max_Pa"]
     run = RunDirectory(out, columns)
