@@ -13,36 +13,29 @@ from collections.abc import Iterator
 import numpy as np
 
 
-class MaterialPoints:
-    """Struct-of-arrays store of material-point data.
+class FieldStore:
+    """Struct-of-arrays store: named numpy arrays sharing their first axis.
 
     Parameters
     ----------
-    x : (m, d) reference positions, metres
-    weight : (m,) integration weights, m^3 (plane strain: per metre of depth;
-        axisymmetric: per full turn, ``2 pi r dA``; 1D: per m^2 of section)
-    h : (m,) characteristic length of the host simplex, metres (section 4.3)
-    simplex : (m,) index of the host simplex
+    count : number of rows (material points)
     """
 
-    def __init__(self, x: np.ndarray, weight: np.ndarray, h: np.ndarray, simplex: np.ndarray):
+    def __init__(self, count: int):
         self._fields: dict[str, np.ndarray] = {}
-        self.add("x", np.asarray(x, dtype=float))
-        self.add("weight", np.asarray(weight, dtype=float))
-        self.add("h", np.asarray(h, dtype=float))
-        self.add("simplex", np.asarray(simplex, dtype=np.int64))
+        self._count = int(count)
 
     @property
     def count(self) -> int:
-        """Number of material points."""
-        return self._fields["x"].shape[0]
+        """Number of rows (material points)."""
+        return self._count
 
     def add(self, name: str, values: np.ndarray) -> np.ndarray:
         """Attach (or replace) the field ``name``; its first axis must be ``count``."""
         values = np.asarray(values)
-        if self._fields and values.shape[0] != self.count:
+        if values.ndim == 0 or values.shape[0] != self.count:
             raise ValueError(
-                f"field {name!r} has {values.shape[0]} rows, expected {self.count} material points"
+                f"field {name!r} has shape {values.shape}, expected {self.count} rows (material points)"
             )
         self._fields[name] = values
         return values
@@ -58,6 +51,26 @@ class MaterialPoints:
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._fields)
+
+
+class MaterialPoints(FieldStore):
+    """Struct-of-arrays store of material-point data.
+
+    Parameters
+    ----------
+    x : (m, d) reference positions, metres
+    weight : (m,) integration weights, m^3 (plane strain: per metre of depth;
+        axisymmetric: per full turn, ``2 pi r dA``; 1D: per m^2 of section)
+    h : (m,) characteristic length of the host simplex, metres (section 4.3)
+    simplex : (m,) index of the host simplex
+    """
+
+    def __init__(self, x: np.ndarray, weight: np.ndarray, h: np.ndarray, simplex: np.ndarray):
+        super().__init__(np.asarray(x).shape[0])
+        self.add("x", np.asarray(x, dtype=float))
+        self.add("weight", np.asarray(weight, dtype=float))
+        self.add("h", np.asarray(h, dtype=float))
+        self.add("simplex", np.asarray(simplex, dtype=np.int64))
 
     @property
     def x(self) -> np.ndarray:

@@ -1,0 +1,12 @@
+"""Material library: finite-strain thermo-visco-plasticity in the variational framework.
+
+``Material`` (constants + flow-stress law), ``ConstitutiveUpdate`` (vectorised update
+with consistent tangents), ``preset`` (shipped materials) and the homogeneous driver.
+"""
+
+from lmesim.materials.material import FlowDomain, FlowStress, Material, MaterialError, blended, single_law
+from lmesim.materials.presets import PRESETS, preset
+from lmesim.materials.state import ConstitutiveError, ConstitutiveUpdate, UpdateResult
+
+__all__ = ["FlowDomain", "FlowStress", "Material", "MaterialError", "blended", "single_law", "PRESETS", "preset",
+           "ConstitutiveError", "ConstitutiveUpdate", "UpdateResult"]

@@ -1,0 +1,240 @@
+"""Material description: thermo-elastic constants plus a (temperature-blended) flow-stress law.
+
+Everything is SI: Pa, kg/m^3, J/(kg K), W/(m K), 1/K, K. A :class:`Material` is
+checked on construction by :meth:`Material.validate`; a bad value raises
+:class:`MaterialError` whose one-line message names the parameter.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from lmesim.materials import flow_stress as fs
+from lmesim.materials.update import ALPHA, C_E, KAPPA, KAPPA0, MU, RHO_C, T_REF
+
+
+class MaterialError(ValueError):
+    """Invalid material parameter; the message is one line naming it."""
+
+
+@dataclass(frozen=True)
+class FlowDomain:
+    """One flow-stress law on one temperature domain.
+
+    Parameters
+    ----------
+    model : one of ``flow_stress.MODEL_KINDS``
+    parameters : {name: value} with the names of ``flow_stress.PARAMETERS[model]``
+        (missing optional ones take their default)
+    dissipated_fraction : share of the rate-independent plastic work that is
+        dissipated (1 = fully dissipated, Table 4.3); the rest is stored in ``W^p``
+    """
+
+    model: str
+    parameters: Mapping[str, float] = field(default_factory=dict)
+    dissipated_fraction: float = 1.0
+
+    def vector(self) -> np.ndarray:
+        """Parameter vector (N_PARAMS,) in the slot order of the numba kernels."""
+        spec = fs.PARAMETERS[self.model]
+        out = np.zeros(fs.N_PARAMS)
+        for i, (name, _unit, default) in enumerate(spec):
+            value = self.parameters.get(name, default)
+            out[i] = np.nan if value is None else float(value)
+        out[fs.BETA] = self.dissipated_fraction
+        return out
+
+    def value(self, name: str) -> float:
+        spec = {n: d for n, _u, d in fs.PARAMETERS[self.model]}
+        v = self.parameters.get(name, spec[name])
+        return math.nan if v is None else float(v)
+
+    def validate(self, where: str) -> None:
+        """Raise MaterialError naming ``where`` and the parameter for a bad value."""
+        if self.model not in fs.MODEL_KINDS:
+            raise MaterialError(f"{where}: unknown flow-stress model {self.model!r} "
+                                f"(use {', '.join(fs.MODEL_KINDS)})")
+        spec = fs.PARAMETERS[self.model]
+        names = [n for n, _u, _d in spec]
+        for key in self.parameters:
+            if key not in names:
+                raise MaterialError(f"{where}: unknown parameter {key!r} for model {self.model!r} "
+                                    f"(allowed: {', '.join(names)})")
+        softening = self.model == "johnson_cook" and self.value("thermal_softening") != 0.0
+        for name, unit, default in spec:
+            v = self.parameters.get(name, default)
+            if v is None and not (name == "melting_temperature_K" and not softening):
+                raise MaterialError(f"{where}: {self.model} needs parameter {name!r} ({unit})")
+            if v is not None and not math.isfinite(float(v)):
+                raise MaterialError(f"{where}: {name} = {v!r} must be finite")
+        beta = self.dissipated_fraction
+        if not 0.0 <= beta <= 1.0:
+            raise MaterialError(f"{where}: dissipated_fraction = {beta} must be in [0, 1]")
+        if self.model == "norton_hoff" and beta != 1.0:
+            raise MaterialError(f"{where}: norton_hoff is purely dissipative (no rate-independent part); "
+                                f"dissipated_fraction = {beta} must be 1")
+        positive = {"reference_strain_rate_1_s", "n", "m", "p0", "reference_temperature_K",
+                    "melting_temperature_K"}
+        for name, _unit, _default in spec:
+            v = self.value(name)
+            if name in positive and not (v > 0.0) and not (name == "melting_temperature_K" and not softening):
+                raise MaterialError(f"{where}: {name} = {v} must be > 0")
+            if name.endswith("_Pa") and v < 0.0:
+                raise MaterialError(f"{where}: {name} = {v} must be >= 0")
+            if name in ("b", "d", "C", "C3_1_K", "C4_1_K", "omega_1_K") and v < 0.0:
+                raise MaterialError(f"{where}: {name} = {v} must be >= 0")
+        if self.model == "norton_hoff" and not self.value("A_Pa") > 0.0:
+            raise MaterialError(f"{where}: A_Pa = {self.value('A_Pa')} must be > 0")
+        if softening and not self.value("melting_temperature_K") > self.value("reference_temperature_K"):
+            raise MaterialError(f"{where}: melting_temperature_K = {self.value('melting_temperature_K')} must "
+                                f"exceed reference_temperature_K = {self.value('reference_temperature_K')}")
+
+
+@dataclass(frozen=True)
+class FlowStress:
+    """A flow-stress law made of temperature domains blended smoothly.
+
+    Domain k holds below ``transitions_K[k]`` (and above ``transitions_K[k-1]``); across
+    each transition the laws are blended by a quintic C2 step of width
+    ``blend_widths_K[k]`` centred on the transition. Bands must not overlap.
+    """
+
+    domains: tuple[FlowDomain, ...]
+    transitions_K: tuple[float, ...] = ()
+    blend_widths_K: tuple[float, ...] = ()
+
+    def validate(self, where: str = "flow_stress") -> None:
+        if not self.domains:
+            raise MaterialError(f"{where}: at least one flow-stress domain is needed")
+        for i, d in enumerate(self.domains):
+            d.validate(f"{where}[{i + 1}]")
+        nd = len(self.domains)
+        if len(self.transitions_K) != nd - 1 or len(self.blend_widths_K) != nd - 1:
+            raise MaterialError(f"{where}: {nd} domains need {nd - 1} transition temperature(s) and blend "
+                                f"width(s), got {len(self.transitions_K)} and {len(self.blend_widths_K)}")
+        for i, (t, w) in enumerate(zip(self.transitions_K, self.blend_widths_K, strict=True)):
+            if not (t > 0.0 and w > 0.0) or w >= 2.0 * t:
+                raise MaterialError(f"{where}[{i + 1}]: transition {t} K with blend width {w} K: both must be "
+                                    f"> 0 and the band must stay above 0 K")
+        for i in range(nd - 2):
+            top = self.transitions_K[i] + 0.5 * self.blend_widths_K[i]
+            bottom = self.transitions_K[i + 1] - 0.5 * self.blend_widths_K[i + 1]
+            if not top < bottom:
+                raise MaterialError(f"{where}: blend bands overlap: [{self.transitions_K[i]} +- "
+                                    f"{0.5 * self.blend_widths_K[i]}] K and [{self.transitions_K[i + 1]} +- "
+                                    f"{0.5 * self.blend_widths_K[i + 1]}] K")
+
+    def pack(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(kinds (nd,), params (nd, N_PARAMS), transitions (nd-1,), widths (nd-1,)) for the kernels."""
+        kinds = np.array([fs.MODEL_KINDS[d.model] for d in self.domains], dtype=np.int64)
+        params = np.stack([d.vector() for d in self.domains])
+        return (kinds, params, np.asarray(self.transitions_K, dtype=float),
+                np.asarray(self.blend_widths_K, dtype=float))
+
+    def flow_stress(self, p: np.ndarray | float, pdot: np.ndarray | float, T: np.ndarray | float) -> np.ndarray:
+        """sigma_y(p, pdot, T) in Pa (broadcast over the arguments), eqs 2.70, 2.74, 2.76, 2.80."""
+        p, pdot, T = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (p, pdot, T)))
+        out = fs.flow_stress_kernel(*self.pack(), p.ravel().copy(), pdot.ravel().copy(), T.ravel().copy())
+        return out.reshape(p.shape)
+
+    def stored_energy(self, p: float, T: float) -> tuple[float, ...]:
+        """(W^p, dW/dp, d2W/dp2, dW/dT, d2W/dpdT, d2W/dT2) of the blended law, J/m^3."""
+        return fs.stored_energy(*self.pack(), float(p), float(T))
+
+    def dissipation_potential(self, pdot: float, p: float, T: float) -> tuple[float, ...]:
+        """(psi*, psi*', psi*'') at frozen (p, T): rate-independent dissipated part plus rate part."""
+        kinds, params, trans, widths = self.pack()
+        D = fs.dissipated_rate_independent(kinds, params, trans, widths, float(p), float(T))
+        V = fs.viscous_potential(kinds, params, trans, widths, float(pdot), float(p), float(T))
+        return D[1] * pdot + V[0], D[1] + V[1], V[2]
+
+
+@dataclass(frozen=True)
+class Material:
+    """Thermo-visco-plastic material (finite strain, isotropic).
+
+    Parameters
+    ----------
+    name : label used in outputs
+    density_kg_m3 : reference density rho0
+    young_Pa, poisson : elastic constants at the reference temperature
+    heat_capacity_J_kgK : specific heat c (constant)
+    conductivity_W_mK : Fourier conductivity k (constant)
+    expansion_1_K : linear thermal expansion alpha
+    reference_temperature_K : T_r of the free energy (stress-free, entropy zero)
+    modulus_temperature_coefficient_1_K : c_E in ``E(T) = E (1 - c_E (T - T_r))``
+    flow : the flow-stress law
+    """
+
+    name: str
+    density_kg_m3: float
+    young_Pa: float
+    poisson: float
+    heat_capacity_J_kgK: float
+    conductivity_W_mK: float
+    flow: FlowStress
+    expansion_1_K: float = 0.0
+    reference_temperature_K: float = 293.15
+    modulus_temperature_coefficient_1_K: float = 0.0
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        where = f"material {self.name!r}"
+        for key in ("density_kg_m3", "young_Pa", "heat_capacity_J_kgK", "conductivity_W_mK",
+                    "reference_temperature_K"):
+            v = getattr(self, key)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0.0):
+                raise MaterialError(f"{where}: {key} = {v!r} must be a number > 0")
+        if not -1.0 < self.poisson < 0.5:
+            raise MaterialError(f"{where}: poisson = {self.poisson} must be in (-1, 0.5)")
+        if not math.isfinite(self.expansion_1_K):
+            raise MaterialError(f"{where}: expansion_1_K = {self.expansion_1_K} must be finite")
+        if not self.modulus_temperature_coefficient_1_K >= 0.0:
+            raise MaterialError(f"{where}: modulus_temperature_coefficient_1_K = "
+                                f"{self.modulus_temperature_coefficient_1_K} must be >= 0")
+        self.flow.validate(f"{where} flow_stress")
+
+    @property
+    def shear_modulus_Pa(self) -> float:
+        return self.young_Pa / (2.0 * (1.0 + self.poisson))
+
+    @property
+    def bulk_modulus_Pa(self) -> float:
+        return self.young_Pa / (3.0 * (1.0 - 2.0 * self.poisson))
+
+    def pack(self) -> np.ndarray:
+        """Elastic/thermal vector for the update kernel (indices in ``update``)."""
+        out = np.zeros(8)
+        out[MU] = self.shear_modulus_Pa
+        out[KAPPA] = self.bulk_modulus_Pa
+        out[KAPPA0] = self.bulk_modulus_Pa
+        out[ALPHA] = self.expansion_1_K
+        out[C_E] = self.modulus_temperature_coefficient_1_K
+        out[T_REF] = self.reference_temperature_K
+        out[RHO_C] = self.density_kg_m3 * self.heat_capacity_J_kgK
+        return out
+
+    def melting_temperature_K(self) -> float:
+        """Lowest Johnson-Cook melting temperature of the law (inf when none)."""
+        temps = [d.value("melting_temperature_K") for d in self.flow.domains if d.model == "johnson_cook"
+                 and d.value("thermal_softening") != 0.0]
+        return min(temps) if temps else math.inf
+
+
+def single_law(model: str, dissipated_fraction: float = 1.0, **parameters: float) -> FlowStress:
+    """A one-domain flow-stress law: ``single_law("linear", yield_stress_Pa=4e8)``."""
+    return FlowStress((FlowDomain(model, parameters, dissipated_fraction),))
+
+
+def blended(domains: Sequence[FlowDomain], transitions_K: Sequence[float],
+            blend_widths_K: Sequence[float]) -> FlowStress:
+    """A multi-domain law (e.g. below / above the 600 C phase change of P265GH)."""
+    return FlowStress(tuple(domains), tuple(float(t) for t in transitions_K),
+                      tuple(float(w) for w in blend_widths_K))

@@ -1,0 +1,135 @@
+"""Material-point state and the vectorised constitutive update.
+
+The state lives as named fields of a :class:`~lmesim.geometry.material_points.FieldStore`
+(the material points of a body, or a bare store for the homogeneous driver):
+
+=================  ===========  ==================================================
+field              shape        meaning (SI)
+=================  ===========  ==================================================
+``Fp``             (m, 3, 3)    plastic deformation gradient F^p (det = 1)
+``p``              (m,)         equivalent plastic strain
+``rho_eta``        (m,)         entropy per reference volume rho0 eta, J/(m^3 K)
+``free_energy``    (m,)         Helmholtz free energy W per reference volume, J/m^3
+``F_prev``         (m, 3, 3)    deformation gradient at the start of the step
+``T_prev``         (m,)         temperature at the start of the step, K
+``dissipation``    (m,)         cumulated dissipated energy, J/m^3
+=================  ===========  ==================================================
+
+:meth:`ConstitutiveUpdate.evaluate` returns the incremental energy density and all its
+first and second derivatives for trial ``(F, T)`` without touching the state;
+:meth:`ConstitutiveUpdate.commit` stores the converged values.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lmesim.geometry.material_points import FieldStore
+from lmesim.materials.material import Material
+from lmesim.materials.update import BAD_JACOBIAN, NOT_CONVERGED, update_many, update_serial
+
+STATE_FIELDS = ("Fp", "p", "rho_eta", "free_energy", "F_prev", "T_prev", "dissipation")
+
+#: Below this many points the serial kernel is used (thread start-up costs more).
+PARALLEL_THRESHOLD = 256
+
+
+class ConstitutiveError(RuntimeError):
+    """The update failed at some points (non-positive det F or T, or no convergence)."""
+
+
+@dataclass
+class UpdateResult:
+    """Incremental energy density W_n(F, T) at m points and its derivatives.
+
+    value (m,) J/m^3; P = dW_n/dF (m, 3, 3) Pa; A = d2W_n/dF2 (m, 3, 3, 3, 3) Pa;
+    dPdT = d2W_n/dFdT (m, 3, 3) Pa/K; dWdT (m,) J/(m^3 K); d2WdT2 (m,) J/(m^3 K^2).
+    The trial internal state (Fp, p, rho_eta, free_energy), the energy dissipated in
+    the step (J/m^3), the Kirchhoff Mises stress (Pa), the plastic increment dp and a
+    status per point (0 ok, 1 bad det F or T, 2 return map not converged) come along.
+    """
+
+    value: np.ndarray
+    P: np.ndarray
+    A: np.ndarray
+    dPdT: np.ndarray
+    dWdT: np.ndarray
+    d2WdT2: np.ndarray
+    Fp: np.ndarray
+    p: np.ndarray
+    rho_eta: np.ndarray
+    free_energy: np.ndarray
+    step_dissipation: np.ndarray
+    mises_kirchhoff: np.ndarray
+    dp: np.ndarray
+    status: np.ndarray
+
+    def cauchy(self, F: np.ndarray) -> np.ndarray:
+        """Cauchy stress sigma = P F^T / det F, (m, 3, 3) Pa."""
+        return np.einsum("miJ,mkJ->mik", self.P, F) / np.linalg.det(F)[:, None, None]
+
+
+class ConstitutiveUpdate:
+    """Vectorised variational update of one material (see :mod:`lmesim.materials.update`)."""
+
+    def __init__(self, material: Material):
+        self.material = material
+        self._elastic = material.pack()
+        self._flow = material.flow.pack()
+
+    def init_state(self, store: FieldStore, temperature_K: np.ndarray | float) -> None:
+        """Attach the state fields: undeformed, no plastic strain, at the given temperature."""
+        m = store.count
+        T = np.broadcast_to(np.asarray(temperature_K, dtype=float), (m,)).copy()
+        eye = np.broadcast_to(np.eye(3), (m, 3, 3)).copy()
+        store.add("Fp", eye.copy())
+        store.add("p", np.zeros(m))
+        store.add("rho_eta", np.zeros(m))
+        store.add("free_energy", np.zeros(m))
+        store.add("F_prev", eye.copy())
+        store.add("T_prev", T.copy())
+        store.add("dissipation", np.zeros(m))
+        res = self.evaluate(store, eye, T, dt=1.0)
+        self._check(res, "initial state")
+        store["rho_eta"][:] = res.rho_eta
+        store["free_energy"][:] = res.free_energy
+
+    def evaluate(self, store: FieldStore, F: np.ndarray, T: np.ndarray, dt: float) -> UpdateResult:
+        """W_n and derivatives at trial F (m, 3, 3) and T (m,) K for a step of dt seconds."""
+        m = store.count
+        F = np.ascontiguousarray(F, dtype=float).reshape(m, 3, 3)
+        T = np.ascontiguousarray(np.broadcast_to(np.asarray(T, dtype=float), (m,)))
+        P = np.empty((m, 3, 3))
+        A = np.empty((m, 3, 3, 3, 3))
+        dPdT = np.empty((m, 3, 3))
+        Fp = np.empty((m, 3, 3))
+        sc = np.empty((m, 10))
+        kernel = update_many if m >= PARALLEL_THRESHOLD else update_serial
+        kernel(F, T, store["Fp"], store["p"], store["T_prev"], store["rho_eta"], store["free_energy"], float(dt),
+               self._elastic, *self._flow, P, A, dPdT, Fp, sc)
+        return UpdateResult(value=sc[:, 0], P=P, A=A, dPdT=dPdT, dWdT=sc[:, 1], d2WdT2=sc[:, 2], Fp=Fp,
+                            p=sc[:, 3], rho_eta=sc[:, 4], free_energy=sc[:, 5], step_dissipation=sc[:, 6],
+                            mises_kirchhoff=sc[:, 7], dp=sc[:, 8], status=sc[:, 9].astype(np.int64))
+
+    @staticmethod
+    def _check(res: UpdateResult, when: str) -> None:
+        bad = np.flatnonzero(res.status != 0)
+        if bad.size:
+            i = int(bad[0])
+            why = {BAD_JACOBIAN: "det F <= 0 or T <= 0", NOT_CONVERGED: "return map did not converge"}.get(
+                int(res.status[i]), "unknown failure")
+            raise ConstitutiveError(f"{when}: constitutive update failed at {bad.size} point(s), "
+                                    f"first at point {i}: {why}")
+
+    def commit(self, store: FieldStore, F: np.ndarray, T: np.ndarray, res: UpdateResult) -> None:
+        """Make the converged trial state of ``res`` the state at the start of the next step."""
+        self._check(res, "commit")
+        store["Fp"][:] = res.Fp
+        store["p"][:] = res.p
+        store["rho_eta"][:] = res.rho_eta
+        store["free_energy"][:] = res.free_energy
+        store["F_prev"][:] = F
+        store["T_prev"][:] = T
+        store["dissipation"][:] += res.step_dissipation

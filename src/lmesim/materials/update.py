@@ -1,0 +1,310 @@
+"""Variational constitutive update of finite-strain J2 thermo-visco-plasticity.
+
+One material point, one step ``n -> n+1`` (Ortiz & Stainier 1999; Yang, Stainier &
+Ortiz 2006; thesis eqs 2.51-2.57, formulation notes section 2). Given ``F`` and ``T`` at
+``n+1`` and the state at ``n``, the incremental energy density is
+
+``W_n(F, T) = min over (F^p, p) of  W^e(F F^p^-1, T) + W^p(p, T) + W^T(T) - W_n
+              + rho0 eta_n (T - T_n) + (T/T_n) [D(p) - D(p_n)] + dt psi*_v((T/T_n)(p - p_n)/dt)``
+
+with the Hencky energy ``W^e = s(T) [mu |dev e|^2 + kappa/2 (tr e)^2] - 3 kappa alpha (T - T_r) tr e``,
+``e = 1/2 log(F^eT F^e)``, ``s(T) = 1 - c_E (T - T_r)`` (temperature-dependent moduli,
+``c_E = 0`` by default), and the heat-capacity energy ``W^T = rho0 c [(T - T_r) - T log(T/T_r)]``.
+The plastic flow ``F^p_{n+1} = exp(sqrt(3/2) dp N) F^p_n`` (exponential map) keeps
+``det F^p = 1``; ``N`` is the unit deviatoric direction of the trial log strain, which is
+optimal, so the minimisation reduces to one convex scalar problem in ``dp >= 0``.
+
+Because the reduced energy is an isotropic function of the trial elastic right
+Cauchy-Green tensor ``C^e_tr = F^p_n^-T F^T F F^p_n^-1``, all derivatives follow from
+the spectral calculus of symmetric functions of its eigenvalues; the second derivatives
+include the implicit dependence of ``dp`` on ``(F, T)``, so they are the exact
+(consistent) Hessian of ``W_n`` and symmetric by construction.
+
+Units: Pa (= J/m^3) for energies per reference volume, K, s.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from lmesim.materials.flow_stress import dissipated_rate_independent, stored_energy, viscous_potential
+
+#: Indices into the packed elastic/thermal parameter vector (see Material.pack).
+MU, KAPPA, ALPHA, C_E, T_REF, RHO_C, KAPPA0 = range(7)
+SQ32 = math.sqrt(1.5)
+
+#: status codes of the update
+OK, BAD_JACOBIAN, NOT_CONVERGED = 0, 1, 2
+
+
+@nb.njit(cache=True)
+def _eig_sym3(a: np.ndarray) -> tuple:
+    """Eigen-decomposition of a symmetric 3x3 matrix by cyclic Jacobi rotations.
+
+    Returns (values (3,), vectors (3, 3) as columns).
+    """
+    m = a.copy()
+    v = np.eye(3)
+    for _sweep in range(50):
+        off = m[0, 1] ** 2 + m[0, 2] ** 2 + m[1, 2] ** 2
+        scale = m[0, 0] ** 2 + m[1, 1] ** 2 + m[2, 2] ** 2
+        if off <= 1e-36 * scale or off == 0.0:
+            break
+        for p in range(2):
+            for q in range(p + 1, 3):
+                apq = m[p, q]
+                if apq == 0.0:
+                    continue
+                theta = (m[q, q] - m[p, p]) / (2.0 * apq)
+                t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                s = t * c
+                for k in range(3):
+                    mkp, mkq = m[k, p], m[k, q]
+                    m[k, p] = c * mkp - s * mkq
+                    m[k, q] = s * mkp + c * mkq
+                for k in range(3):
+                    mpk, mqk = m[p, k], m[q, k]
+                    m[p, k] = c * mpk - s * mqk
+                    m[q, k] = s * mpk + c * mqk
+                for k in range(3):
+                    vkp, vkq = v[k, p], v[k, q]
+                    v[k, p] = c * vkp - s * vkq
+                    v[k, q] = s * vkp + c * vkq
+    return np.array([m[0, 0], m[1, 1], m[2, 2]]), v
+
+
+@nb.njit(cache=True)
+def _inv3(a: np.ndarray) -> np.ndarray:
+    out = np.empty((3, 3))
+    out[0, 0] = a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1]
+    out[0, 1] = a[0, 2] * a[2, 1] - a[0, 1] * a[2, 2]
+    out[0, 2] = a[0, 1] * a[1, 2] - a[0, 2] * a[1, 1]
+    out[1, 0] = a[1, 2] * a[2, 0] - a[1, 0] * a[2, 2]
+    out[1, 1] = a[0, 0] * a[2, 2] - a[0, 2] * a[2, 0]
+    out[1, 2] = a[0, 2] * a[1, 0] - a[0, 0] * a[1, 2]
+    out[2, 0] = a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0]
+    out[2, 1] = a[0, 1] * a[2, 0] - a[0, 0] * a[2, 1]
+    out[2, 2] = a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]
+    det = a[0, 0] * out[0, 0] + a[0, 1] * out[1, 0] + a[0, 2] * out[2, 0]
+    return out / det
+
+
+@nb.njit(cache=True)
+def _plastic_terms(dp, r, s, mu, T, Tn, dt, pn, kinds, params, trans, widths):
+    """Objective derivative f = dE/d(dp) and curvature E_dd at dp, plus the pieces reused later."""
+    Wp = stored_energy(kinds, params, trans, widths, pn + dp, T)
+    D = dissipated_rate_independent(kinds, params, trans, widths, pn + dp, Tn)
+    q = T * dp / (Tn * dt)
+    V = viscous_potential(kinds, params, trans, widths, q, pn, Tn)
+    ratio = T / Tn
+    f = -SQ32 * 2.0 * s * mu * (r - SQ32 * dp) + Wp[1] + ratio * (D[1] + V[1])
+    fd = 3.0 * s * mu + Wp[2] + ratio * (D[2] + V[2] * T / (Tn * dt))
+    return f, fd, Wp, D, V, q
+
+
+@nb.njit(cache=True)
+def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, params, trans, widths,
+                 P, A4, dPdT, Fp_new, scalars):
+    """Update one material point; writes P (3,3), A4 = dP/dF (3,3,3,3), dPdT (3,3), Fp_new (3,3).
+
+    scalars (10,) receives: [value W_n(F,T), dW_n/dT, d2W_n/dT2, p_new, rho_eta_new,
+    W_new (free energy), dissipated energy of the step (J/m^3), Kirchhoff Mises stress (Pa),
+    dp, status].
+    """
+    mu, kappa, alpha, c_e, Tr, rho_c, kappa0 = (elastic[MU], elastic[KAPPA], elastic[ALPHA], elastic[C_E],
+                                               elastic[T_REF], elastic[RHO_C], elastic[KAPPA0])
+    Ainv = _inv3(Fp_n)
+    Fe = F @ Ainv
+    Ce = Fe.T @ Fe
+    detF = (F[0, 0] * (F[1, 1] * F[2, 2] - F[1, 2] * F[2, 1]) - F[0, 1] * (F[1, 0] * F[2, 2] - F[1, 2] * F[2, 0])
+            + F[0, 2] * (F[1, 0] * F[2, 1] - F[1, 1] * F[2, 0]))
+    if not (detF > 0.0) or not (T > 0.0):
+        scalars[:] = np.nan
+        scalars[9] = BAD_JACOBIAN
+        return
+    lam, Q = _eig_sym3(Ce)
+    eps = np.empty(3)
+    for i in range(3):
+        eps[i] = 0.5 * math.log(lam[i])
+    theta = eps[0] + eps[1] + eps[2]
+    dev = eps - theta / 3.0
+    r = math.sqrt(dev[0] ** 2 + dev[1] ** 2 + dev[2] ** 2)
+    N = dev / r if r > 0.0 else np.zeros(3)
+    s = 1.0 - c_e * (T - Tr)
+    s_T = -c_e
+
+    # --- scalar return map: minimise over dp >= 0 (safeguarded Newton on a monotone f)
+    status = OK
+    dp = 0.0
+    f0, fd0, Wp, D, V, q = _plastic_terms(0.0, r, s, mu, T, T_n, dt, p_n, kinds, params, trans, widths)
+    plastic = f0 < 0.0 and r > 0.0
+    if plastic:
+        lo, hi = 0.0, r / SQ32
+        tau_tr = SQ32 * 2.0 * s * mu * r
+        x = -f0 / fd0 if fd0 > 0.0 else 0.0
+        if not (lo < x < hi):
+            x = 0.5 * hi
+        converged = False
+        for _it in range(200):
+            f, fd, Wp, D, V, q = _plastic_terms(x, r, s, mu, T, T_n, dt, p_n, kinds, params, trans, widths)
+            if abs(f) <= 1e-13 * tau_tr:
+                converged = True
+                break
+            if f > 0.0:
+                hi = x
+            else:
+                lo = x
+            if hi - lo <= 1e-16 * (r / SQ32):
+                converged = True
+                break
+            step = x - f / fd if fd > 0.0 else -1.0
+            x = step if lo < step < hi else 0.5 * (lo + hi)
+        dp = x
+        if not converged:
+            status = NOT_CONVERGED
+        f, fd, Wp, D, V, q = _plastic_terms(dp, r, s, mu, T, T_n, dt, p_n, kinds, params, trans, widths)
+    D_n = dissipated_rate_independent(kinds, params, trans, widths, p_n, T_n)[0]
+
+    # --- reduced energy in (r, theta, T) and its derivatives
+    re = r - SQ32 * dp
+    Wdev = mu * re * re
+    Wvol = 0.5 * kappa * theta * theta
+    W_T_cap = rho_c * ((T - Tr) - T * math.log(T / Tr))
+    W_new = s * (Wdev + Wvol) - 3.0 * kappa0 * alpha * (T - Tr) * theta + Wp[0] + W_T_cap
+    ratio = T / T_n
+    dissip = (D[0] - D_n) + dp * V[1]           # energy dissipated in the step, J/m^3
+    value = W_new - W_n + rho_eta_n * (T - T_n) + ratio * (D[0] - D_n) + dt * V[0]
+    dW_dT = s_T * (Wdev + Wvol) - 3.0 * kappa0 * alpha * theta + Wp[3] - rho_c * math.log(T / Tr)
+    E_T = dW_dT + rho_eta_n + dissip / T_n
+    E_TT = Wp[5] - rho_c / T
+    if plastic:
+        E_TT += dp * dp * V[2] / (T_n * T_n * dt)
+    W_r = 2.0 * s * mu * re
+    W_rr = 2.0 * s * mu
+    W_rT = 2.0 * s_T * mu * re
+    W_TT = E_TT
+    if plastic:
+        E_rd = -2.0 * s * mu * SQ32
+        E_dd = 3.0 * s * mu + Wp[2] + ratio * (D[2] + V[2] * T / (T_n * dt))
+        E_dT = (-2.0 * s_T * mu * SQ32 * re + Wp[4] + (D[1] + V[1]) / T_n
+                + ratio * V[2] * dp / (T_n * dt))
+        W_rr -= E_rd * E_rd / E_dd
+        W_rT -= E_rd * E_dT / E_dd
+        W_TT -= E_dT * E_dT / E_dd
+        W_r_over_r = 2.0 * s * mu * re / r
+    else:
+        W_r_over_r = 2.0 * s * mu
+    W_th = s * kappa * theta - 3.0 * kappa0 * alpha * (T - Tr)
+    W_thth = s * kappa
+    W_thT = s_T * kappa * theta - 3.0 * kappa0 * alpha
+
+    # --- principal derivatives: d/d eps_i
+    Wi = np.empty(3)
+    WiT = np.empty(3)
+    Wij = np.empty((3, 3))
+    for i in range(3):
+        Wi[i] = W_r_over_r * dev[i] + W_th
+        WiT[i] = (W_rT * N[i] if plastic else 2.0 * s_T * mu * dev[i]) + W_thT
+        for j in range(3):
+            dij = 1.0 if i == j else 0.0
+            Wij[i, j] = W_rr * N[i] * N[j] + W_r_over_r * (dij - 1.0 / 3.0 - N[i] * N[j]) + W_thth
+
+    # --- chain to eigenvalues of C^e_tr: eps = 1/2 log(lambda)
+    phi = np.empty(3)
+    phiT = np.empty(3)
+    phi2 = np.empty((3, 3))
+    for i in range(3):
+        phi[i] = Wi[i] / (2.0 * lam[i])
+        phiT[i] = WiT[i] / (2.0 * lam[i])
+    for i in range(3):
+        for j in range(3):
+            phi2[i, j] = Wij[i, j] / (4.0 * lam[i] * lam[j])
+        phi2[i, i] -= Wi[i] / (2.0 * lam[i] * lam[i])
+    g = np.zeros((3, 3))
+    for i in range(3):
+        for j in range(3):
+            if i == j:
+                continue
+            dl = lam[i] - lam[j]
+            if abs(dl) > 1e-5 * max(lam[i], lam[j]):
+                g[i, j] = (phi[i] - phi[j]) / dl
+            else:  # coalescing eigenvalues: symmetric (second-order) limit
+                g[i, j] = 0.5 * ((phi2[i, i] - phi2[i, j]) + (phi2[j, j] - phi2[j, i]))
+
+    # --- map back: B = F^p_n^-1 Q, G = F B
+    B = Ainv @ Q
+    G = F @ B
+    for i in range(3):
+        for J in range(3):
+            acc = 0.0
+            accT = 0.0
+            for a in range(3):
+                acc += phi[a] * G[i, a] * B[J, a]
+                accT += phiT[a] * G[i, a] * B[J, a]
+            P[i, J] = 2.0 * acc
+            dPdT[i, J] = 2.0 * accT
+    S2 = np.zeros((3, 3))
+    for J in range(3):
+        for L in range(3):
+            acc = 0.0
+            for a in range(3):
+                acc += phi[a] * B[J, a] * B[L, a]
+            S2[J, L] = acc
+    for i in range(3):
+        for J in range(3):
+            for k in range(3):
+                for L in range(3):
+                    acc = 0.0
+                    for a in range(3):
+                        ga = G[i, a] * B[J, a]
+                        for c in range(3):
+                            acc += 4.0 * phi2[a, c] * ga * G[k, c] * B[L, c]
+                            if a != c:
+                                acc += 2.0 * g[a, c] * G[i, a] * B[J, c] * (G[k, a] * B[L, c] + G[k, c] * B[L, a])
+                    if i == k:
+                        acc += 2.0 * S2[J, L]
+                    A4[i, J, k, L] = acc
+
+    # --- new state: F^p_{n+1} = exp(sqrt(3/2) dp N) F^p_n
+    if dp > 0.0:
+        E = np.zeros((3, 3))
+        for a in range(3):
+            ex = math.exp(SQ32 * dp * N[a])
+            for i in range(3):
+                for j in range(3):
+                    E[i, j] += ex * Q[i, a] * Q[j, a]
+        Fp_new[:, :] = E @ Fp_n
+    else:
+        Fp_new[:, :] = Fp_n
+    scalars[0] = value
+    scalars[1] = E_T
+    scalars[2] = W_TT
+    scalars[3] = p_n + dp
+    scalars[4] = -dW_dT
+    scalars[5] = W_new
+    scalars[6] = dissip
+    scalars[7] = SQ32 * W_r
+    scalars[8] = dp
+    scalars[9] = status
+
+
+@nb.njit(cache=True, parallel=True)
+def update_many(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, params, trans, widths,
+                P, A4, dPdT, Fp_new, scalars):
+    """:func:`update_point` over m points in parallel; arrays carry a leading (m,) axis."""
+    for i in nb.prange(F.shape[0]):
+        update_point(F[i], T[i], Fp_n[i], p_n[i], T_n[i], rho_eta_n[i], W_n[i], dt, elastic, kinds, params,
+                     trans, widths, P[i], A4[i], dPdT[i], Fp_new[i], scalars[i])
+
+
+@nb.njit(cache=True)
+def update_serial(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, params, trans, widths,
+                  P, A4, dPdT, Fp_new, scalars):
+    """Serial twin of :func:`update_many` (no thread start-up: for a few points)."""
+    for i in range(F.shape[0]):
+        update_point(F[i], T[i], Fp_n[i], p_n[i], T_n[i], rho_eta_n[i], W_n[i], dt, elastic, kinds, params,
+                     trans, widths, P[i], A4[i], dPdT[i], Fp_new[i], scalars[i])
