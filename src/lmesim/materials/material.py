@@ -81,7 +81,10 @@ class FlowDomain:
                     "melting_temperature_K"}
         for name, _unit, _default in spec:
             v = self.value(name)
-            if name in positive and not (v > 0.0) and not (name == "melting_temperature_K" and not softening):
+            if name == "n" and self.model == "norton_hoff":
+                if v < 0.0:
+                    raise MaterialError(f"{where}: {name} = {v} must be >= 0")
+            elif name in positive and not (v > 0.0) and not (name == "melting_temperature_K" and not softening):
                 raise MaterialError(f"{where}: {name} = {v} must be > 0")
             if name.endswith("_Pa") and v < 0.0:
                 raise MaterialError(f"{where}: {name} = {v} must be >= 0")

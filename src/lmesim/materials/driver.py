@@ -1,0 +1,200 @@
+"""Homogeneous material-point driver: one point under a strain-rate or stress path.
+
+The deformation gradient is diagonal for the uniaxial paths (``F = diag(l1, l2, l3)``,
+lateral faces traction-free) and ``F = I + gamma e1 (x) e2`` for simple shear. The
+temperature is either imposed (a history) or adiabatic: then it is one more unknown,
+found from the stationarity ``dW_n/dT = 0`` of the incremental potential, i.e. the local
+entropy balance ``rho0 T_n (eta - eta_n) = dissipated energy`` with no conduction. The
+free components (and T) are found by Newton with the consistent tangent, whose
+mechanical-thermal Jacobian is the (symmetric, indefinite) Hessian of ``W_n``.
+
+Units: s, K, Pa, J/m^3 (per reference volume).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from lmesim.geometry.material_points import FieldStore
+from lmesim.materials.material import Material
+from lmesim.materials.state import ConstitutiveError, ConstitutiveUpdate
+
+log = logging.getLogger(__name__)
+
+PATHS = ("uniaxial_strain_rate", "uniaxial_stress", "simple_shear")
+TEMPERATURE_MODES = ("imposed", "adiabatic")
+
+#: History quantities, in column order (documented in docs/outputs.md).
+QUANTITIES = ("strain", "F_xx", "F_yy", "F_zz", "F_xy", "stress_xx_Pa", "stress_yy_Pa", "stress_zz_Pa",
+              "stress_xy_Pa", "mises_Pa", "mises_kirchhoff_Pa", "p", "pdot_1_s", "T_K", "flow_stress_Pa",
+              "dissipated_J_m3", "stored_J_m3", "plastic_work_J_m3", "entropy_J_m3K")
+
+
+class DriverError(RuntimeError):
+    """The driver's Newton iteration failed; the message names the time and step."""
+
+
+@dataclass(frozen=True)
+class Loading:
+    """A homogeneous load path.
+
+    Parameters
+    ----------
+    path : "uniaxial_strain_rate" (true axial strain rate), "uniaxial_stress"
+        (axial Cauchy stress history), "simple_shear" (shear rate)
+    rate : (t) -> 1/s, the axial true strain rate or the shear rate
+    stress : (t) -> Pa, the axial Cauchy stress (uniaxial_stress)
+    temperature_mode : "imposed" or "adiabatic"
+    temperature : (t) -> K; imposed history, or the initial value (adiabatic)
+    """
+
+    path: str
+    temperature_mode: str
+    temperature: Callable[[float], float]
+    rate: Callable[[float], float] | None = None
+    stress: Callable[[float], float] | None = None
+
+
+@dataclass
+class History:
+    """Recorded states: ``time_s`` (n,) and ``values[q]`` (n,) for every q in QUANTITIES."""
+
+    time_s: np.ndarray
+    values: dict[str, np.ndarray]
+    status: str = "completed"
+    message: str = ""
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.values[name]
+
+
+def run_material_point(material: Material, loading: Loading, end_s: float, dt_s: float,
+                       max_iterations: int = 30) -> History:
+    """Drive one material point from t = 0 to ``end_s`` in steps of ``dt_s``.
+
+    A failure (no Newton convergence, update failure) stops the run and returns the
+    history so far with ``status = "failed"`` and a message naming the time.
+    """
+    update = ConstitutiveUpdate(material)
+    store = FieldStore(1)
+    T = float(loading.temperature(0.0))
+    update.init_state(store, T)
+    n_steps = max(1, int(np.ceil(end_s / dt_s - 1e-9)))
+    times = np.linspace(0.0, n_steps * dt_s, n_steps + 1)
+    times[-1] = end_s
+    # start stress-free: free thermal expansion from T_r to the initial temperature
+    free_expansion = Loading("uniaxial_stress", "imposed", lambda _t: T, stress=lambda _t: 0.0)
+    F0, _, _, res0 = _solve_step(update, store, free_expansion, np.eye(3), T, 0.0, 0.0, dt_s, max_iterations, None)
+    update.commit(store, F0[None], np.array([T]), res0)
+    F = F0.copy()
+    strain = 0.0
+    rows = [_row(update, store, F, T, 0.0, 0.0, 0.0, None, material)]
+    t_done = [0.0]
+    status, message = "completed", ""
+    plastic_work = 0.0
+    for step in range(1, len(times)):
+        t, dt = times[step], times[step] - times[step - 1]
+        try:
+            F, T, strain, res = _solve_step(update, store, loading, F, T, strain, t, dt, max_iterations, F0)
+        except (DriverError, ConstitutiveError) as exc:
+            status, message = "failed", f"step {step}, t = {t:.6g} s: {exc} (kept {step - 1} steps)"
+            log.warning(message)
+            break
+        plastic_work += float(res.mises_kirchhoff[0] * res.dp[0])
+        update.commit(store, F[None], np.array([T]), res)
+        rows.append(_row(update, store, F, T, strain, float(res.dp[0]) / dt, plastic_work, res, material))
+        t_done.append(t)
+    values = {q: np.array([r[q] for r in rows]) for q in QUANTITIES}
+    return History(np.array(t_done), values, status, message)
+
+
+def _free_components(path: str) -> list[tuple[int, int]]:
+    return {"uniaxial_strain_rate": [(1, 1), (2, 2)], "uniaxial_stress": [(0, 0), (1, 1), (2, 2)],
+            "simple_shear": []}[path]
+
+
+def _solve_step(update, store, loading, F_prev, T_prev, strain_prev, t, dt, max_iterations, F0):
+    """One step: Newton on the free components of F (and T when adiabatic).
+
+    F0 is the stress-free initial state; strains are measured from it.
+    """
+    path = loading.path
+    F = F_prev.copy()
+    strain = strain_prev
+    if path == "uniaxial_strain_rate":
+        strain = strain_prev + loading.rate(t) * dt
+        F[0, 0] = F0[0, 0] * np.exp(strain)
+    elif path == "simple_shear":
+        strain = strain_prev + loading.rate(t) * dt
+        F[0, 1] = F0[1, 1] * strain
+    free = _free_components(path)
+    adiabatic = loading.temperature_mode == "adiabatic"
+    T = T_prev if adiabatic else float(loading.temperature(t))
+    n = len(free) + (1 if adiabatic else 0)
+    target = loading.stress(t) if path == "uniaxial_stress" else 0.0
+    Tn = np.array([0.0])
+    res = None
+    for it in range(max_iterations + 1):
+        Tn[0] = T
+        res = update.evaluate(store, F[None], Tn, dt)
+        if res.status[0] != 0:
+            raise DriverError(f"constitutive update failed (status {int(res.status[0])})")
+        if n == 0:
+            return F, T, strain, res
+        if path == "uniaxial_stress":
+            strain = float(np.log(F[0, 0] / (F0[0, 0] if F0 is not None else 1.0)))
+        r = np.zeros(n)
+        J = np.zeros((n, n))
+        P, A = res.P[0], res.A[0]
+        for a, (i, k) in enumerate(free):
+            r[a] = P[i, k]
+            for b, (j, l) in enumerate(free):
+                J[a, b] = A[i, k, j, l]
+            if adiabatic:
+                J[a, n - 1] = res.dPdT[0][i, k]
+                J[n - 1, a] = res.dPdT[0][i, k]
+        if path == "uniaxial_stress":
+            # P_xx = sigma_xx l2 l3 for a diagonal F
+            r[0] -= target * F[1, 1] * F[2, 2]
+            J[0, 1] -= target * F[2, 2]
+            J[0, 2] -= target * F[1, 1]
+        if adiabatic:
+            r[n - 1] = res.dWdT[0]
+            J[n - 1, n - 1] = res.d2WdT2[0]
+        # strain-level tolerance: 1e-12 of the shear modulus (stresses cancel at GPa levels)
+        mech_ok = np.all(np.abs(r[: len(free)]) <= 1e-12 * update.material.shear_modulus_Pa + 1e-10 * abs(target))
+        therm_ok = not adiabatic or abs(r[n - 1]) <= 1e-10 * max(abs(res.d2WdT2[0]) * T, 1.0)
+        if mech_ok and therm_ok and it > 0:
+            return F, T, strain, res
+        try:
+            delta = np.linalg.solve(J, -r)
+        except np.linalg.LinAlgError:
+            raise DriverError("singular Jacobian") from None
+        for a, (i, k) in enumerate(free):
+            F[i, k] += delta[a]
+        if adiabatic:
+            T += delta[n - 1]
+        if mech_ok and therm_ok:
+            return F, T, strain, update.evaluate(store, F[None], np.array([T]), dt)
+    raise DriverError(f"Newton did not converge in {max_iterations} iterations (residual {np.abs(r).max():.3e})")
+
+
+def _row(update, store, F, T, strain, pdot, plastic_work, res, material) -> dict[str, float]:
+    J = float(np.linalg.det(F))
+    if res is None:  # initial state: the stress of the committed state
+        res = update.evaluate(store, F[None], np.array([T]), 1.0)
+    sigma = res.cauchy(F[None])[0]
+    dev = sigma - np.trace(sigma) / 3.0 * np.eye(3)
+    mises = float(np.sqrt(1.5 * np.sum(dev * dev)))
+    p = float(store["p"][0])
+    flow = float(material.flow.flow_stress(p, pdot, T))
+    stored = float(material.flow.stored_energy(p, T)[0])
+    return {"strain": strain, "F_xx": F[0, 0], "F_yy": F[1, 1], "F_zz": F[2, 2], "F_xy": F[0, 1],
+            "stress_xx_Pa": sigma[0, 0], "stress_yy_Pa": sigma[1, 1], "stress_zz_Pa": sigma[2, 2],
+            "stress_xy_Pa": sigma[0, 1], "mises_Pa": mises, "mises_kirchhoff_Pa": mises * J, "p": p,
+            "pdot_1_s": pdot, "T_K": T, "flow_stress_Pa": flow, "dissipated_J_m3": float(store["dissipation"][0]),
+            "stored_J_m3": stored, "plastic_work_J_m3": plastic_work, "entropy_J_m3K": float(store["rho_eta"][0])}
