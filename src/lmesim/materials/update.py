@@ -93,6 +93,18 @@ def _inv3(a: np.ndarray) -> np.ndarray:
     return out / det
 
 
+@nb.njit(cache=True, inline="always")
+def _mm(a: np.ndarray, b: np.ndarray, out: np.ndarray, ta: bool = False) -> np.ndarray:
+    """out = a @ b (or a^T @ b) for 3x3 arrays, without a BLAS call."""
+    for i in range(3):
+        for j in range(3):
+            acc = 0.0
+            for k in range(3):
+                acc += (a[k, i] if ta else a[i, k]) * b[k, j]
+            out[i, j] = acc
+    return out
+
+
 @nb.njit(cache=True)
 def _plastic_terms(dp, r, s, mu, T, Tn, dt, pn, kinds, params, trans, widths):
     """Objective derivative f = dE/d(dp) and curvature E_dd at dp, plus the pieces reused later."""
@@ -118,8 +130,8 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
     mu, kappa, alpha, c_e, Tr, rho_c, kappa0 = (elastic[MU], elastic[KAPPA], elastic[ALPHA], elastic[C_E],
                                                elastic[T_REF], elastic[RHO_C], elastic[KAPPA0])
     Ainv = _inv3(Fp_n)
-    Fe = F @ Ainv
-    Ce = Fe.T @ Fe
+    Fe = _mm(F, Ainv, np.empty((3, 3)))
+    Ce = _mm(Fe, Fe, np.empty((3, 3)), True)
     detF = (F[0, 0] * (F[1, 1] * F[2, 2] - F[1, 2] * F[2, 1]) - F[0, 1] * (F[1, 0] * F[2, 2] - F[1, 2] * F[2, 0])
             + F[0, 2] * (F[1, 0] * F[2, 1] - F[1, 1] * F[2, 0]))
     if not (detF > 0.0) or not (T > 0.0):
@@ -143,27 +155,39 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
     f0, fd0, Wp, D, V, q = _plastic_terms(0.0, r, s, mu, T, T_n, dt, p_n, kinds, params, trans, widths)
     plastic = f0 < 0.0 and r > 0.0
     if plastic:
-        lo, hi = 0.0, r / SQ32
+        # Newton on u = log(dp), safeguarded by bisection: f(e^u) is smooth in u even for
+        # power-type viscous laws (psi'' -> inf as dp -> 0), and monotone increasing.
+        hi = r / SQ32
+        u_hi = math.log(hi)
+        u_lo = u_hi - 70.0
         tau_tr = SQ32 * 2.0 * s * mu * r
         x = -f0 / fd0 if fd0 > 0.0 else 0.0
-        if not (lo < x < hi):
-            x = 0.5 * hi
+        u = math.log(x) if 0.0 < x < hi else u_hi - 1.0
         converged = False
+        f, fd, Wp, D, V, q = _plastic_terms(math.exp(u_lo), r, s, mu, T, T_n, dt, p_n, kinds, params, trans,
+                                            widths)
+        if f >= 0.0:  # the flow is below e^-70 of the full relaxation: negligible
+            u = u_lo
+            converged = True
         for _it in range(200):
+            if converged:
+                break
+            x = math.exp(u)
             f, fd, Wp, D, V, q = _plastic_terms(x, r, s, mu, T, T_n, dt, p_n, kinds, params, trans, widths)
-            if abs(f) <= 1e-13 * tau_tr:
+            if abs(f) <= 1e-15 * tau_tr:
                 converged = True
                 break
             if f > 0.0:
-                hi = x
+                u_hi = u
             else:
-                lo = x
-            if hi - lo <= 1e-16 * (r / SQ32):
+                u_lo = u
+            du = -f / (fd * x) if fd > 0.0 else 0.0
+            if u_hi - u_lo <= 1e-14 * max(1.0, abs(u)) or abs(du) <= 1e-15 * max(1.0, abs(u)):
                 converged = True
                 break
-            step = x - f / fd if fd > 0.0 else -1.0
-            x = step if lo < step < hi else 0.5 * (lo + hi)
-        dp = x
+            un = u + du
+            u = un if u_lo < un < u_hi else 0.5 * (u_lo + u_hi)
+        dp = math.exp(u)
         if not converged:
             status = NOT_CONVERGED
         f, fd, Wp, D, V, q = _plastic_terms(dp, r, s, mu, T, T_n, dt, p_n, kinds, params, trans, widths)
@@ -236,8 +260,8 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
                 g[i, j] = 0.5 * ((phi2[i, i] - phi2[i, j]) + (phi2[j, j] - phi2[j, i]))
 
     # --- map back: B = F^p_n^-1 Q, G = F B
-    B = Ainv @ Q
-    G = F @ B
+    B = _mm(Ainv, Q, np.empty((3, 3)))
+    G = _mm(F, B, np.empty((3, 3)))
     for i in range(3):
         for J in range(3):
             acc = 0.0
@@ -254,20 +278,39 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
             for a in range(3):
                 acc += phi[a] * B[J, a] * B[L, a]
             S2[J, L] = acc
-    for i in range(3):
-        for J in range(3):
-            for k in range(3):
-                for L in range(3):
-                    acc = 0.0
-                    for a in range(3):
-                        ga = G[i, a] * B[J, a]
-                        for c in range(3):
-                            acc += 4.0 * phi2[a, c] * ga * G[k, c] * B[L, c]
-                            if a != c:
-                                acc += 2.0 * g[a, c] * G[i, a] * B[J, c] * (G[k, a] * B[L, c] + G[k, c] * B[L, a])
-                    if i == k:
-                        acc += 2.0 * S2[J, L]
-                    A4[i, J, k, L] = acc
+    # A4[iJ, kL] = 2 d_ik S2[J, L] + sum_a U_a[iJ] W_a[kL] + sum_(a != c) V_ac[iJ] Y_ac[kL], with
+    # U_a = G_a (x) B_a, V_ac = G_a (x) B_c, W_a = 4 sum_c phi2[a, c] U_c, Y_ac = 2 g_ac (V_ac + V_ca)
+    U = np.empty((3, 9))
+    V = np.empty((3, 3, 9))
+    for a in range(3):
+        for c in range(3):
+            for i in range(3):
+                for J in range(3):
+                    V[a, c, 3 * i + J] = G[i, a] * B[J, c]
+        U[a, :] = V[a, a, :]
+    Wt = np.zeros((3, 9))
+    Y = np.zeros((3, 3, 9))
+    for a in range(3):
+        for c in range(3):
+            w = 4.0 * phi2[a, c]
+            for q in range(9):
+                Wt[a, q] += w * U[c, q]
+            if a != c:
+                for q in range(9):
+                    Y[a, c, q] = 2.0 * g[a, c] * (V[a, c, q] + V[c, a, q])
+    A2 = A4.reshape((9, 9))
+    for r1 in range(9):
+        for r2 in range(r1, 9):
+            acc = 0.0
+            for a in range(3):
+                acc += U[a, r1] * Wt[a, r2]
+                for c in range(3):
+                    if a != c:
+                        acc += V[a, c, r1] * Y[a, c, r2]
+            if r1 // 3 == r2 // 3:
+                acc += 2.0 * S2[r1 % 3, r2 % 3]
+            A2[r1, r2] = acc
+            A2[r2, r1] = acc
 
     # --- new state: F^p_{n+1} = exp(sqrt(3/2) dp N) F^p_n
     if dp > 0.0:
@@ -277,7 +320,7 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
             for i in range(3):
                 for j in range(3):
                     E[i, j] += ex * Q[i, a] * Q[j, a]
-        Fp_new[:, :] = E @ Fp_n
+        _mm(E, Fp_n, Fp_new)
     else:
         Fp_new[:, :] = Fp_n
     scalars[0] = value
