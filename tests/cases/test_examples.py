@@ -16,7 +16,8 @@ NAMES = [name for name, _, _ in shipped_cases()]
 
 
 def test_examples_exist():
-    assert {"conduction_plate", "patch_test", "lame_cylinder"} <= set(NAMES)
+    assert {"conduction_plate", "patch_test", "lame_cylinder", "energy_split_power_law", "energy_split_johnson_cook",
+            "norton_hoff_p265gh", "p265gh_johnson_cook_blend"} <= set(NAMES)
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -31,3 +32,12 @@ def test_example_checks_and_runs(name, tmp_path):
         assert metrics["max_probe_error_percent_of_rise"] < 1.0
     if name == "patch_test":
         assert metrics["F_error_L2_relative"] < 1e-10
+    if name.startswith("energy_split"):
+        # figures 2.1 and 2.3: same stress curve, very different temperature
+        assert abs(metrics["final_stress_xx_Pa:stored"] / metrics["final_stress_xx_Pa:dissipated"] - 1) < 0.01
+        assert metrics["final_T_K:dissipated"] - metrics["final_T_K:stored"] > 50.0
+        assert metrics["stored_J_m3:dissipated"] == 0.0 and metrics["stored_J_m3:stored"] > 0.0
+    if summary["analysis"] == "material_point":
+        for key, value in metrics.items():
+            if key.startswith("max_flow_stress_deviation"):
+                assert value < 0.015, key

@@ -18,11 +18,12 @@ from lmesim import __version__
 from lmesim.basis.body import BodyBasis, locate
 from lmesim.basis.lme import BasisError, ShapeFunctions
 from lmesim.cases.analytic import slab_step_temperature
+from lmesim.cases.material_case import run_point_case
 from lmesim.geometry.discretization import Discretization, GeometryError
 from lmesim.geometry.meshfile import read_mesh
 from lmesim.geometry.nodesets import grid_nodes, rz_section_nodes
 from lmesim.geometry.regions import boundary_point_mask, node_mask
-from lmesim.io.case import Case, CaseError, load_case
+from lmesim.io.case import Case, CaseError, load_case, time_value
 from lmesim.io.plots import plot_field, plot_history, plot_profile
 from lmesim.io.results import RunDirectory
 from lmesim.mechanics.elasticity import displacement_gradient, stress, von_mises
@@ -30,7 +31,6 @@ from lmesim.solver.conditions import (
     BoundaryFlux,
     Convection,
     NodalValue,
-    TimeFunction,
     Traction,
     time_grid,
 )
@@ -66,17 +66,6 @@ def _nodes(case: Case) -> tuple[np.ndarray, np.ndarray | None]:
                                 g["divisions"], g["perturbation"], g["seed"]), None
     origin = g["origin_m"] if g["origin_m"] is not None else [0.0] * len(g["size_m"])
     return grid_nodes(origin, g["size_m"], g["divisions"], g["perturbation"], g["seed"]), None
-
-
-def _value(v: Any, where: str, src: str) -> Any:
-    if isinstance(v, dict):
-        if set(v) != {"times_s", "values"}:
-            raise CaseError(f"{src}: {where}: a time table needs exactly the keys times_s and values")
-        try:
-            return TimeFunction.from_lists(v["times_s"], v["values"])
-        except (TypeError, ValueError) as exc:
-            raise CaseError(f"{src}: {where}: {exc}") from None
-    return float(v)
 
 
 def _matrix(value: Any, dim: int, where: str, src: str) -> np.ndarray:
@@ -133,12 +122,12 @@ def prepare(case: Case, build_basis: bool = True) -> Setup:
                 bc_objects.append(NodalValue(nodes_in, _affine_component(amap, i), i))
             continue
         if bc["type"] == "temperature":
-            bc_objects.append(NodalValue(nodes_in, _value(bc["value_K"], where, src)))
+            bc_objects.append(NodalValue(nodes_in, time_value(bc["value_K"], where, src)))
         elif bc["type"] == "heat_flux":
-            bc_objects.append(BoundaryFlux(points_in, _value(bc["value_W_m2"], where, src)))
+            bc_objects.append(BoundaryFlux(points_in, time_value(bc["value_W_m2"], where, src)))
         elif bc["type"] == "convection":
             bc_objects.append(Convection(points_in, bc["h_W_m2K"],
-                                         _value(bc["air_temperature_K"], where, src)))
+                                         time_value(bc["air_temperature_K"], where, src)))
         else:
             unit = "m" if bc["type"] == "displacement" else "Pa"
             given = {c for c in "xyzr" if bc[f"{c}_{unit}"] is not None}
@@ -152,10 +141,10 @@ def prepare(case: Case, build_basis: bool = True) -> Setup:
             if bc["type"] == "displacement":
                 for i, c in enumerate(comps):
                     if c in given:
-                        bc_objects.append(NodalValue(nodes_in, _value(bc[f"{c}_m"], where, src), i))
+                        bc_objects.append(NodalValue(nodes_in, time_value(bc[f"{c}_m"], where, src), i))
             else:
                 bc_objects.append(Traction(points_in, [
-                    _value(bc[f"{c}_Pa"], where, src) if c in given else 0.0 for c in comps]))
+                    time_value(bc[f"{c}_Pa"], where, src) if c in given else 0.0 for c in comps]))
     if case.probes:
         host = locate(disc, np.array([p["point"] for p in case.probes], dtype=float))
         if np.any(host < 0):
@@ -369,6 +358,8 @@ def run_case(path: str | Path, out: str | Path, overrides: dict | None = None,
              progress: bool = True) -> dict[str, Any]:
     """Validate, prepare and run a case file (the API behind ``lmesim run``)."""
     case = load_case(path, overrides)
+    if case.analysis == "material_point":
+        return run_point_case(case, out)
     setup = prepare(case)
     return execute(setup, out, progress)
 
@@ -376,5 +367,6 @@ def run_case(path: str | Path, out: str | Path, overrides: dict | None = None,
 def check_case(path: str | Path, overrides: dict | None = None) -> Case:
     """Validate a case file, its geometry, regions and probes, without solving."""
     case = load_case(path, overrides)
-    prepare(case, build_basis=False)
+    if case.analysis != "material_point":
+        prepare(case, build_basis=False)
     return case

@@ -22,14 +22,15 @@ from lmesim.io.schema import (
     positive,
     validate_table,
 )
+from lmesim.solver.conditions import TimeFunction
 
-ANALYSES = ("thermal_steady", "thermal_transient", "elastic_static")
+ANALYSES = ("thermal_steady", "thermal_transient", "elastic_static", "material_point")
 SHAPES = ("segment", "rectangle", "box", "rz_section", "mesh")
 BC_TYPES = ("temperature", "heat_flux", "convection", "displacement", "affine_displacement", "traction")
 
 CASE = {
     "name": Key(str, REQUIRED, "case name, used in outputs"),
-    "analysis": Key(str, REQUIRED, "thermal_steady | thermal_transient | elastic_static",
+    "analysis": Key(str, REQUIRED, "thermal_steady | thermal_transient | elastic_static | material_point",
                     one_of(*ANALYSES)),
     "description": Key(str, "", "free text"),
 }
@@ -61,11 +62,48 @@ BASIS = {
 }
 
 MATERIAL = {
+    "preset": Key(str, None, "shipped material (docs/materials.md); the keys below override it"),
+    "name": Key(str, None, "material label (default: the preset's name, or 'user')"),
     "density_kg_m3": Key(float, None, "density, kg/m^3", positive),
     "conductivity_W_mK": Key(float, None, "thermal conductivity, W/(m K)", positive),
     "heat_capacity_J_kgK": Key(float, None, "specific heat capacity, J/(kg K)", positive),
     "young_Pa": Key(float, None, "Young's modulus, Pa", positive),
     "poisson": Key(float, None, "Poisson's ratio, in (-1, 0.5)", in_range(-1.0, 0.5)),
+    "expansion_1_K": Key(float, None, "linear thermal expansion coefficient alpha, 1/K"),
+    "reference_temperature_K": Key(float, None, "stress-free reference temperature T_r, K", positive),
+    "modulus_temperature_coefficient_1_K": Key(float, None, "c_E in E(T) = E (1 - c_E (T - T_r)), 1/K",
+                                               non_negative),
+    "dissipated_fraction": Key(float, None, "dissipated share of the rate-independent plastic work, [0, 1] "
+                               "(applies to every flow-stress domain)", in_range(0.0, 1.0, closed=True)),
+    "flow_stress": Key(list, None, "flow-stress law: [[material.flow_stress]] tables, one per temperature domain"),
+}
+
+FLOW_DOMAIN = {
+    "model": Key(str, REQUIRED, "power_law | norton_hoff | johnson_cook | zerilli_armstrong | linear"),
+    "dissipated_fraction": Key(float, 1.0, "dissipated share of the rate-independent plastic work, [0, 1]",
+                               in_range(0.0, 1.0, closed=True)),
+    "below_K": Key(float, None, "upper end of this temperature domain (all domains but the last), K", positive),
+    "blend_width_K": Key(float, None, "width of the smooth blend into the next domain, K", positive),
+}
+
+LOADING = {
+    "path": Key(str, REQUIRED, "uniaxial_strain_rate | uniaxial_stress | simple_shear",
+                one_of("uniaxial_strain_rate", "uniaxial_stress", "simple_shear")),
+    "strain_rate_1_s": Key((float, dict), None, "true axial strain rate or shear rate, 1/s (number or table)"),
+    "stress_Pa": Key((float, dict), None, "axial Cauchy stress for uniaxial_stress, Pa (number or table)"),
+    "temperature": Key(str, "imposed", "imposed | adiabatic", one_of("imposed", "adiabatic")),
+    "temperature_K": Key((float, dict), 293.15, "imposed temperature history, or the initial one when "
+                         "adiabatic, K (number or table)", positive),
+}
+
+VARIANT = {
+    "name": Key(str, REQUIRED, "variant name, used in history.csv column names"),
+    "dissipated_fraction": Key(float, None, "override of the dissipated fraction, [0, 1]",
+                               in_range(0.0, 1.0, closed=True)),
+    "strain_rate_1_s": Key((float, dict), None, "override of [loading] strain_rate_1_s"),
+    "stress_Pa": Key((float, dict), None, "override of [loading] stress_Pa"),
+    "temperature": Key(str, None, "override of [loading] temperature", one_of("imposed", "adiabatic")),
+    "temperature_K": Key((float, dict), None, "override of [loading] temperature_K", positive),
 }
 
 INITIAL = {
@@ -119,8 +157,8 @@ BC = {
 }
 
 SECTIONS = {"case": CASE, "geometry": GEOMETRY, "basis": BASIS, "material": MATERIAL,
-            "initial": INITIAL, "time": TIME, "output": OUTPUT, "reference": REFERENCE}
-ARRAYS = {"bc", "probe"}
+            "initial": INITIAL, "time": TIME, "output": OUTPUT, "reference": REFERENCE, "loading": LOADING}
+ARRAYS = {"bc", "probe", "variant"}
 
 
 @dataclass
@@ -131,6 +169,7 @@ class Case:
     sections: dict[str, dict[str, Any]]
     bcs: list[dict[str, Any]] = field(default_factory=list)
     probes: list[dict[str, Any]] = field(default_factory=list)
+    variants: list[dict[str, Any]] = field(default_factory=list)
 
     def __getitem__(self, name: str) -> dict[str, Any]:
         return self.sections[name]
@@ -165,18 +204,32 @@ def load_case(path: str | Path, overrides: dict[str, dict[str, Any]] | None = No
     for section in raw:
         if section not in SECTIONS and section not in ARRAYS:
             raise CaseError(f"{src}: unknown section [{section}] "
-                            f"(allowed: {', '.join(sorted(SECTIONS) + ['[[bc]]', '[[probe]]'])})")
+                            f"(allowed: {', '.join(sorted(SECTIONS) + ['[[bc]]', '[[probe]]', '[[variant]]'])})")
     sections = {}
+    point_case = isinstance(raw.get("case"), dict) and raw["case"].get("analysis") == "material_point"
+    needed = ("case", "loading", "time") if point_case else ("case", "geometry")
     for name, spec in SECTIONS.items():
-        if name in raw or name in ("case", "geometry"):
+        if point_case and name in ("geometry", "basis") and name in raw:
+            raise CaseError(f"{src}: [{name}] does not apply to a material_point analysis (one homogeneous point)")
+        if not point_case and name == "loading" and name in raw:
+            raise CaseError(f"{src}: [loading] applies to a material_point analysis only (use [[bc]])")
+        if name in raw or name in needed:
             sections[name] = validate_table(raw.get(name, {}), spec, f"[{name}]", src)
-        elif name in ("reference", "time"):
+        elif name in ("reference", "time", "loading", "geometry"):
             sections[name] = {}
         else:
             sections[name] = validate_table({}, spec, f"[{name}]", src)
     case = Case(path, sections)
-    _check_geometry(case, src)
+    if not point_case:
+        _check_geometry(case, src)
     _check_material(case, src)
+    for i, variant in enumerate(_array(raw, "variant", src)):
+        if not point_case:
+            raise CaseError(f"{src}: [[variant]] applies to a material_point analysis only")
+        checked = validate_table(variant, VARIANT, f"[[variant]] #{i + 1}", src)
+        if any(v["name"] == checked["name"] for v in case.variants):
+            raise CaseError(f"{src}: [[variant]] #{i + 1} name {checked['name']!r} is used twice")
+        case.variants.append(checked)
     for i, bc in enumerate(_array(raw, "bc", src)):
         where = f"[[bc]] #{i + 1}"
         kind = bc.get("type")
@@ -235,6 +288,24 @@ def _check_geometry(case: Case, src: str) -> None:
 
 
 def _check_material(case: Case, src: str) -> None:
+    mat = case["material"]
+    if mat["preset"] is not None:
+        from lmesim.materials.presets import PRESETS, preset
+
+        if mat["preset"] not in PRESETS:
+            raise CaseError(f"{src}: [material] preset = {mat['preset']!r} is not a shipped material "
+                            f"(have {', '.join(PRESETS)})")
+        base = preset(mat["preset"])
+        for key in ("density_kg_m3", "conductivity_W_mK", "heat_capacity_J_kgK", "young_Pa", "poisson"):
+            if mat[key] is None:
+                mat[key] = getattr(base, key)
+    if case.analysis == "material_point":
+        from lmesim.cases.material_case import build_material
+
+        build_material(case, src)  # raises CaseError naming the key
+        return
+    if mat["flow_stress"] is not None:
+        raise CaseError(f"{src}: [[material.flow_stress]] applies to a material_point analysis only (for now)")
     needs = {"thermal_steady": ("conductivity_W_mK",),
              "thermal_transient": ("density_kg_m3", "conductivity_W_mK", "heat_capacity_J_kgK"),
              "elastic_static": ("young_Pa", "poisson")}[case.analysis]
@@ -245,6 +316,16 @@ def _check_material(case: Case, src: str) -> None:
 
 
 def _check_analysis(case: Case, src: str) -> None:
+    if case.analysis == "material_point":
+        if case.bcs or case.probes:
+            raise CaseError(f"{src}: [[bc]] and [[probe]] do not apply to a material_point analysis "
+                            "(use [loading] and [[variant]])")
+        if case["reference"]:
+            raise CaseError(f"{src}: [reference] does not apply to a material_point analysis")
+        from lmesim.cases.material_case import check_loading
+
+        check_loading(case, src)
+        return
     thermal = case.analysis.startswith("thermal")
     allowed = {"temperature", "heat_flux", "convection"} if thermal else {
         "displacement", "affine_displacement", "traction"}
@@ -263,3 +344,15 @@ def _check_analysis(case: Case, src: str) -> None:
         if (ref["solution"] == "slab_step") != thermal:
             raise CaseError(f"{src}: [reference] solution = {ref['solution']!r} does not apply to "
                             f"a {case.analysis} analysis")
+
+
+def time_value(v: Any, where: str, src: str) -> Any:
+    """A number, or a TimeFunction from a ``{times_s, values}`` table (CaseError if malformed)."""
+    if isinstance(v, dict):
+        if set(v) != {"times_s", "values"}:
+            raise CaseError(f"{src}: {where}: a time table needs exactly the keys times_s and values")
+        try:
+            return TimeFunction.from_lists(v["times_s"], v["values"])
+        except (TypeError, ValueError) as exc:
+            raise CaseError(f"{src}: {where}: {exc}") from None
+    return float(v)

@@ -58,3 +58,21 @@ def plot_profile(path: Path, x: np.ndarray, values: np.ndarray, label: str, titl
     ax.grid(alpha=0.3)
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def plot_curves(path: Path, curves: list[tuple[str, np.ndarray, np.ndarray]],
+                references: list[tuple[str, np.ndarray, np.ndarray]], xlabel: str, ylabel: str,
+                title: str) -> None:
+    """Labelled (x, y) curves, solid; reference curves dashed on top."""
+    fig, ax = plt.subplots(figsize=(7, 4.2), constrained_layout=True)
+    for label, x, y in curves:
+        ax.plot(x, y, "-", lw=1.8, label=label)
+    for label, x, y in references:
+        ax.plot(x, y, "--", lw=1.0, color="k", alpha=0.7, label=label)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -83,6 +83,17 @@ class RunDirectory:
         for series, frames in self._frames.items():
             _write_pvd(self.fields / f"{series}.pvd", frames)
 
+    def write_points(self, t: float, points: np.ndarray, point_data: dict[str, np.ndarray]) -> None:
+        """One frame of material points only (no nodes: the homogeneous material-point analysis)."""
+        index = len(self._frames["points"])
+        pname = f"points_{index:05d}.vtu"
+        pad = np.zeros((points.shape[0], 3 - points.shape[1]))
+        meshio.write(self.fields / pname,
+                     meshio.Mesh(np.hstack([points, pad]), [("vertex", np.arange(points.shape[0])[:, None])],
+                                 point_data=_vtk_arrays(point_data)))
+        self._frames["points"].append((t, pname))
+        _write_pvd(self.fields / "points.pvd", self._frames["points"])
+
     def finish(self, status: str, summary: dict[str, Any]) -> dict[str, Any]:
         """Close the history and write summary.json (last). Returns the summary."""
         self._history.close()

@@ -1,0 +1,55 @@
+"""Fourier conduction in the incremental potential (formulation notes section 2).
+
+The conduction term of the pointwise potential is ``-dt chi(G)`` with ``G = -grad0 T / T_n``
+and ``chi(G) = 1/2 k T_n G . K G``, ``K = J C^-1`` the pull-back of the spatial isotropic
+conductivity to the reference configuration. Then the nominal heat flux is
+``H = d chi / d G = -k K grad0 T`` (Fourier's law in the current configuration,
+``q = -k grad_x T``, pulled back). ``K`` is evaluated at the start of the step (``F_n``):
+the conduction block stays purely thermal and the global tangent symmetric, at the cost
+of a one-step lag in the geometric update of the conductivity.
+
+Units: W/(m K), K, K/m, s; potential J/m^3, flux W/m^2.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class ConductionTerms:
+    """Per point: value (m,) J/m^3, gradient d/d(grad0 T) (m, 3) J/(m^2 K), flux H (m, 3) W/m^2,
+    block d2/d(grad0 T)2 (m, 3, 3) J/(m K^2)."""
+
+    value: np.ndarray
+    gradient: np.ndarray
+    flux: np.ndarray
+    block: np.ndarray
+
+
+def pulled_back_conductivity(F_n: np.ndarray) -> np.ndarray:
+    """``K = J C^-1`` (m, 3, 3) from F_n (m, 3, 3); identity for F_n = I."""
+    C = np.einsum("mkI,mkJ->mIJ", F_n, F_n)
+    return np.linalg.det(F_n)[:, None, None] * np.linalg.inv(C)
+
+
+def conduction_terms(grad_T: np.ndarray, F_n: np.ndarray, T_n: np.ndarray, conductivity: float | np.ndarray,
+                     dt: float) -> ConductionTerms:
+    """``-dt chi`` and its derivatives with respect to the reference temperature gradient.
+
+    Parameters
+    ----------
+    grad_T : (m, 3) reference gradient of the trial temperature, K/m (zero third
+        component in plane strain and axisymmetry)
+    F_n : (m, 3, 3) deformation gradient at the start of the step
+    T_n : (m,) temperature at the start of the step, K
+    conductivity : k, W/(m K), scalar or (m,)
+    dt : step, s
+    """
+    K = pulled_back_conductivity(F_n) * np.asarray(conductivity, dtype=float).reshape(-1, 1, 1)
+    KgT = np.einsum("mij,mj->mi", K, grad_T)
+    value = -0.5 * dt * np.einsum("mi,mi->m", grad_T, KgT) / T_n
+    return ConductionTerms(value=value, gradient=-dt * KgT / T_n[:, None], flux=-KgT,
+                           block=-dt * K / T_n[:, None, None])
