@@ -94,6 +94,9 @@ def test_thermoelastic_cooling_in_adiabatic_elastic_tension():
     sigma = hist["stress_xx_Pa"][-1]
     expected = -mat.expansion_1_K * T0 * sigma / (mat.density_kg_m3 * mat.heat_capacity_J_kgK)
     assert abs((hist["T_K"][-1] - T0) / expected - 1.0) < 0.02
+    # sharper: c of the free energy is at constant strain; the lateral faces are at constant stress
+    c_stress = mat.heat_capacity_J_kgK + 9 * mat.bulk_modulus_Pa * mat.expansion_1_K**2 * T0 / mat.density_kg_m3
+    assert abs((hist["T_K"][-1] - T0) / (expected * mat.heat_capacity_J_kgK / c_stress) - 1.0) < 2e-3
 
 
 def test_time_step_convergence_is_first_order_for_a_rate_dependent_law(materials):

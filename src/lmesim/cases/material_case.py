@@ -208,7 +208,7 @@ def _plots(run: RunDirectory, case: Case, histories: list[tuple[str, History, Ma
                 xlabel, "temperature [K]", f"{case.name}: temperature")
     energy = []
     for lab, (_, h, _) in zip(label, histories, strict=True):
-        energy += [(f"{lab}: dissipated", h["strain"], h["dissipated_J_m3"] / 1e6),
-                   (f"{lab}: stored", h["strain"], h["stored_J_m3"] / 1e6)]
+        energy += [(f"dissipated energy, run {lab!r}", h["strain"], h["dissipated_J_m3"] / 1e6),
+                   (f"stored energy W^p, run {lab!r}", h["strain"], h["stored_J_m3"] / 1e6)]
     plot_curves(run.plots / "energy_strain.png", energy, [], xlabel, "energy per volume [MJ/m^3]",
                 f"{case.name}: dissipated and stored plastic energy")

@@ -255,6 +255,10 @@ def main(argv: list[str] | None = None) -> int:
     elastic = elasticity_convergence(figdir)
     log.info("support tolerance study")
     tol_rows = support_tol_study()
+    log.info("materials")
+    from lmesim.cases.validate_materials import materials_section
+
+    materials = materials_section(out, figdir)
     elapsed = time.perf_counter() - started
     plate = examples["conduction_plate"]["metrics"]
     text = VALIDATION_TEMPLATE.format(
@@ -264,7 +268,7 @@ def main(argv: list[str] | None = None) -> int:
         conv="\n".join(conv_rows), rate=rate, elastic="\n".join(elastic), tol="\n".join(tol_rows),
         patch_example=examples["patch_test"]["metrics"]["F_error_L2_relative"],
     )
-    report.write_text(text)
+    report.write_text(text + "\n" + materials)
     log.info("wrote %s in %.0f s", report, elapsed)
     return 0
 
