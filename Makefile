@@ -26,6 +26,8 @@ validate: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_basis.py
 	$(BIN)/python benchmarks/bench_assembly.py
+	NUMBA_NUM_THREADS=1 $(BIN)/python benchmarks/bench_materials.py
+	$(BIN)/python benchmarks/bench_materials.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks

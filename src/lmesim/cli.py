@@ -45,8 +45,11 @@ def main(argv: list[str] | None = None) -> int:
         path = resolve(args.case)
         if args.command == "check":
             case = check_case(path)
-            sys.stdout.write(f"{path}: ok ({case.analysis}, {len(case.bcs)} boundary conditions, "
-                             f"{len(case.probes)} probes)\n")
+            if case.analysis == "material_point":
+                detail = f"{case['loading']['path']}, {max(1, len(case.variants))} run(s)"
+            else:
+                detail = f"{len(case.bcs)} boundary conditions, {len(case.probes)} probes"
+            sys.stdout.write(f"{path}: ok ({case.analysis}, {detail})\n")
             return 0
         summary = run_case(path, args.out, progress=not args.no_progress)
     except INPUT_ERRORS as exc:

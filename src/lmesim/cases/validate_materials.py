@@ -209,6 +209,9 @@ def figures(out: Path, figdir: Path) -> dict[str, float]:
     ax.legend(fontsize=8)
     fig.savefig(figdir / "materials_p265gh_blend.png", dpi=120)
     plt.close(fig)
+    for label, law in (("jc", jc), ("nh", nh)):
+        for k, d in enumerate(law.flow.domains):
+            timings[f"{label}_domain{k + 1}_at_600C"] = float(FlowStress((d,)).flow_stress(0.1, 1.0, 873.15))
     timings["jc_at_590C"] = float(jc.flow.flow_stress(0.1, 1.0, 863.15))
     timings["jc_at_610C"] = float(jc.flow.flow_stress(0.1, 1.0, 883.15))
     return timings
@@ -231,7 +234,9 @@ def materials_section(out: Path, figdir: Path) -> str:
         kel_err=pct(heat["kelvin_sim_K"], heat["kelvin_expected_K"]), kel_cs=heat["kelvin_cs_K"],
         kel_cs_err=pct(heat["kelvin_sim_K"], heat["kelvin_cs_K"]), dt="\n".join(dt_rows), rate_s=rate_s,
         rate_t=rate_t, t_split=timings["energy_split_power_law"], t_nh=timings["norton_hoff_p265gh"],
-        jc590=timings["jc_at_590C"] / 1e6, jc610=timings["jc_at_610C"] / 1e6)
+        jc590=timings["jc_at_590C"] / 1e6, jc610=timings["jc_at_610C"] / 1e6,
+        jc1=timings["jc_domain1_at_600C"] / 1e6, jc2=timings["jc_domain2_at_600C"] / 1e6,
+        nh1=timings["nh_domain1_at_600C"] / 1e6, nh2=timings["nh_domain2_at_600C"] / 1e6)
 
 
 MATERIALS_TEMPLATE = """## Materials: the variational constitutive update (chapter 2)
@@ -307,11 +312,13 @@ with it on, the fully dissipated run heats more and softens more.
 Table 5.1's Norton-Hoff set gives flow stresses above 1 GPa at 1 /s (its reference rate is
 1e-3 /s and its hardening factor (1 + p/p0)^n with p0 = 2e-4 is large), and it is not
 monotonic in temperature across 600 C. Table 5.2's Johnson-Cook set, which the thesis used
-for its RFW runs, gives 300-500 MPa.
+for its RFW runs, gives 250-500 MPa between 500 and 700 C.
 
 ![P265GH blend](figures/materials_p265gh_blend.png)
 
-Across the band the JC flow stress at p = 0.1, 1 /s goes from {jc590:.0f} MPa at 590 C to
-{jc610:.0f} MPa at 610 C, continuously (C2 blend); the raw domains jump by about a factor 2
-at 600 C.
+At p = 0.1 and 1 /s the raw domains disagree at 600 C: {jc1:.0f} against {jc2:.0f} MPa for
+Johnson-Cook, {nh1:.0f} against {nh2:.0f} MPa for Norton-Hoff. The blend makes the law continuous
+and C2 in T: the JC flow stress goes from {jc590:.0f} MPa at 590 C to {jc610:.0f} MPa at 610 C.
+Above 600 C the second JC domain softens steeply (m = 0.36: T*^m has an unbounded slope at
+its T0 = 600 C).
 """
