@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= runs/default
 
-.PHONY: run test lint validate bench clean
+.PHONY: run test lint validate bench clean clean-cache
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -34,3 +34,9 @@ lint: $(STAMP)
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache
+	find src -name '*.nbi' -delete -o -name '*.nbc' -delete
+
+# numba caches each kernel by its own file's time stamp: after editing a module that other
+# kernels call (e.g. materials/flow_stress.py), drop the caches so the callers recompile
+clean-cache:
+	find src -name '*.nbi' -delete -o -name '*.nbc' -delete

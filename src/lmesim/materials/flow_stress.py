@@ -21,7 +21,7 @@ Models (all stresses in Pa, temperatures in K, rates in 1/s):
 
 ``power_law`` (Stainier & Ortiz 2010, eqs 2.70-2.71)
     ``sigma_0 = s1(T) (1 + b p)^(1/n) + s_sat(T) (1 - exp(-d p))``,
-    ``sigma_v = s_v(T) (pdot/pdot0)^(1/m)``, ``s(T) = s(T0) [1 - omega (T - T0)]``.
+    ``sigma_v = s_v(T) (pdot/pdot0)^(1/m)``, ``s(T) = s(T0) max(0, 1 - omega (T - T0))``.
 ``norton_hoff`` (eq. 2.74 read as formulation notes section 3)
     ``sigma_v = A exp(B/T) (pdot/pdot0)^m (1 + p/p0)^n``; purely dissipative, no elastic
     domain. ``1 + p/p0`` regularises the printed ``p/p0`` (zero stress at p = 0).
@@ -84,59 +84,114 @@ def _powm1(x: float, e: float) -> float:
 
 
 @nb.njit(cache=True)
+def thermal_factors(kind: int, par: np.ndarray, T: float) -> tuple:
+    """Temperature factors of the rate-independent part, ``sigma_0 = f1(T) k1(p) + f2(T) k2(p)``.
+
+    Returns (f1, f1_T, f1_TT, f2, f2_T, f2_TT) (dimensionless for JC, ZA, linear; Pa for
+    the power law, whose stresses sit in the factors).
+    """
+    if kind == JOHNSON_COOK:
+        h, h_T, h_TT = 1.0, 0.0, 0.0
+        if par[8] != 0.0:
+            T0, Tm, m = par[5], par[6], par[7]
+            ts = (T - T0) / (Tm - T0)
+            if ts >= 1.0:
+                h = 0.0
+            elif ts > 0.0:
+                tm = ts ** m
+                h = 1.0 - tm
+                h_T = -m * tm / ts / (Tm - T0)
+                h_TT = -m * (m - 1.0) * tm / (ts * ts) / (Tm - T0) ** 2
+        return h, h_T, h_TT, 0.0, 0.0, 0.0
+    if kind == ZERILLI_ARMSTRONG:
+        return 1.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    if kind == POWER_LAW:
+        s1, ssat, w1, wsat, T0 = par[0], par[3], par[8], par[9], par[11]
+        f1, f1_T = s1 * (1.0 - w1 * (T - T0)), -s1 * w1
+        f2, f2_T = ssat * (1.0 - wsat * (T - T0)), -ssat * wsat
+        if f1 <= 0.0:  # linear softening ends at zero strength
+            f1, f1_T = 0.0, 0.0
+        if f2 <= 0.0:
+            f2, f2_T = 0.0, 0.0
+        return f1, f1_T, 0.0, f2, f2_T, 0.0
+    if kind == LINEAR:
+        h = 1.0 - par[2] * (T - par[3])
+        if h <= 0.0:
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        return h, -par[2], 0.0, 0.0, 0.0, 0.0
+    return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0  # Norton-Hoff: no rate-independent part
+
+
+@nb.njit(cache=True)
+def hardening_terms(kind: int, par: np.ndarray, p: float) -> tuple:
+    """Hardening shapes of the rate-independent part: (K1, k1, k1_p, K2, k2, k2_p) with
+    ``K_j = int_0^p k_j dp`` and ``k_j_p = dk_j/dp``."""
+    if kind == JOHNSON_COOK or kind == ZERILLI_ARMSTRONG:
+        A, B, n = par[0], par[1], par[2]
+        pn = _powm1(p, n)
+        k_p = B * n * (pn / p if p > 0.0 else _powm1(0.0, n - 1.0))
+        return A * p + B * p * pn / (n + 1.0), A + B * pn, k_p, 0.0, 0.0, 0.0
+    if kind == POWER_LAW:
+        b, n, d = par[1], par[2], par[4]
+        if b > 0.0:
+            base = 1.0 + b * p
+            t = base ** (1.0 / n)
+            k1, k1_p, K1 = t, b / n * t / base, (t * base - 1.0) / (b * (1.0 / n + 1.0))
+        else:
+            k1, k1_p, K1 = 1.0, 0.0, p
+        if d > 0.0:
+            e = math.exp(-d * p)
+            return K1, k1, k1_p, p + (e - 1.0) / d, 1.0 - e, d * e
+        return K1, k1, k1_p, 0.0, 0.0, 0.0
+    if kind == LINEAR:
+        s0, H = par[0], par[1]
+        return s0 * p + 0.5 * H * p * p, s0 + H * p, H, 0.0, 0.0, 0.0
+    return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+
+
+@nb.njit(cache=True)
 def rate_independent(kind: int, par: np.ndarray, p: float, T: float) -> tuple:
     """Rate-independent part of one model.
 
     Returns (S, s, s_p, S_T, s_T, S_TT): ``S = int_0^p sigma_0 dp`` (J/m^3), ``s = sigma_0``
     (Pa), and the derivatives ``ds/dp``, ``dS/dT``, ``ds/dT``, ``d2S/dT2``.
     """
-    if kind == JOHNSON_COOK or kind == ZERILLI_ARMSTRONG:
-        A, B, n = par[0], par[1], par[2]
-        g = A + B * _powm1(p, n)
-        G = A * p + B * _powm1(p, n + 1.0) / (n + 1.0)
-        g_p = B * n * _powm1(p, n - 1.0)
-        h, h_T, h_TT = 1.0, 0.0, 0.0
-        if kind == JOHNSON_COOK and par[8] != 0.0:
-            T0, Tm, m = par[5], par[6], par[7]
-            ts = (T - T0) / (Tm - T0)
-            if ts >= 1.0:
-                h = 0.0
-            elif ts > 0.0:
-                h = 1.0 - ts ** m
-                h_T = -m * ts ** (m - 1.0) / (Tm - T0)
-                h_TT = -m * (m - 1.0) * ts ** (m - 2.0) / (Tm - T0) ** 2
-        return G * h, g * h, g_p * h, G * h_T, g * h_T, G * h_TT
+    f1, f1_T, f1_TT, f2, f2_T, f2_TT = thermal_factors(kind, par, T)
+    K1, k1, k1_p, K2, k2, k2_p = hardening_terms(kind, par, p)
+    return (f1 * K1 + f2 * K2, f1 * k1 + f2 * k2, f1 * k1_p + f2 * k2_p, f1_T * K1 + f2_T * K2,
+            f1_T * k1 + f2_T * k2, f1_TT * K1 + f2_TT * K2)
+
+
+@nb.njit(cache=True)
+def viscous_coefficient(kind: int, par: np.ndarray, p: float, T: float) -> tuple:
+    """``psi*_v(q) = K phi(q; e, pdot0)``: (K in Pa, exponent e (-1: the JC log form), pdot0 in 1/s)."""
+    if kind == JOHNSON_COOK:
+        h = thermal_factors(kind, par, T)[0]
+        return (par[0] + par[1] * _powm1(p, par[2])) * h * par[3], -1.0, par[4]
+    if kind == NORTON_HOFF:
+        A, B, m, n, r0, p0 = par[0], par[1], par[2], par[3], par[4], par[5]
+        return A * math.exp(B / T) * (1.0 + p / p0) ** n, m, r0
     if kind == POWER_LAW:
-        s1, b, n, ssat, d = par[0], par[1], par[2], par[3], par[4]
-        w1, wsat, T0 = par[8], par[9], par[11]
-        f1 = s1 * (1.0 - w1 * (T - T0))
-        f1_T = -s1 * w1
-        fs = ssat * (1.0 - wsat * (T - T0))
-        fs_T = -ssat * wsat
-        if b > 0.0:
-            base = 1.0 + b * p
-            k1 = base ** (1.0 / n)
-            k1_p = b / n * base ** (1.0 / n - 1.0)
-            K1 = (base ** (1.0 / n + 1.0) - 1.0) / (b * (1.0 / n + 1.0))
-        else:
-            k1, k1_p, K1 = 1.0, 0.0, p
-        if d > 0.0:
-            e = math.exp(-d * p)
-            k2, k2_p, K2 = 1.0 - e, d * e, p + (e - 1.0) / d
-        else:
-            k2, k2_p, K2 = 0.0, 0.0, 0.0
-        S = f1 * K1 + fs * K2
-        return S, f1 * k1 + fs * k2, f1 * k1_p + fs * k2_p, f1_T * K1 + fs_T * K2, f1_T * k1 + fs_T * k2, 0.0
-    if kind == LINEAR:
-        s0, H, w, T0 = par[0], par[1], par[2], par[3]
-        h = 1.0 - w * (T - T0)
-        h_T = -w
-        if h <= 0.0:
-            h, h_T = 0.0, 0.0
-        G = s0 * p + 0.5 * H * p * p
-        g = s0 + H * p
-        return G * h, g * h, H * h, G * h_T, g * h_T, 0.0
-    return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0  # Norton-Hoff: no rate-independent part
+        return max(par[5] * (1.0 - par[10] * (T - par[11])), 0.0), 1.0 / par[7], par[6]
+    if kind == ZERILLI_ARMSTRONG:
+        return (par[3] + par[4] * math.sqrt(max(p, 0.0))) * math.exp(-par[5] * T), par[6] * T, par[7]
+    return 0.0, 1.0, 1.0
+
+
+@nb.njit(cache=True, inline="always")
+def viscous_shape(q: float, e: float, r0: float) -> tuple:
+    """(phi, phi', phi'') in q: ``r0 (x ln x - x + 1)`` for x = q/r0 > 1 (e < 0, JC, floored),
+    else ``r0 x^(e+1) / (e+1)``."""
+    x = q / r0
+    if e < 0.0:
+        if x <= 1.0:
+            return 0.0, 0.0, 0.0
+        lx = math.log(x)
+        return r0 * (x * lx - x + 1.0), lx, 1.0 / q
+    xe = _powm1(x, e)
+    if x > 0.0:
+        return r0 * x * xe / (e + 1.0), xe, e * xe / (x * r0)
+    return 0.0, xe, e * _powm1(0.0, e - 1.0) / r0
 
 
 @nb.njit(cache=True)
@@ -146,42 +201,11 @@ def viscous(kind: int, par: np.ndarray, q: float, p: float, T: float) -> tuple:
     q : equivalent plastic strain rate, 1/s (>= 0); p, T frozen at the start of the step.
     ``psi`` in W/m^3, ``psi' = sigma_v`` in Pa, ``psi''`` in Pa s.
     """
-    if kind == JOHNSON_COOK:
-        A, B, n, C, r0 = par[0], par[1], par[2], par[3], par[4]
-        h = 1.0
-        if par[8] != 0.0:
-            ts = (T - par[5]) / (par[6] - par[5])
-            if ts >= 1.0:
-                h = 0.0
-            elif ts > 0.0:
-                h = 1.0 - ts ** par[7]
-        K = (A + B * _powm1(p, n)) * h * C
-        x = q / r0
-        if x <= 1.0 or K == 0.0:
-            return 0.0, 0.0, 0.0
-        lx = math.log(x)
-        return K * r0 * (x * lx - x + 1.0), K * lx, K / q
-    if kind == NORTON_HOFF:
-        A, B, m, n, r0, p0 = par[0], par[1], par[2], par[3], par[4], par[5]
-        K = A * math.exp(B / T) * (1.0 + p / p0) ** n
-        x = q / r0
-        return (K * r0 * _powm1(x, m + 1.0) / (m + 1.0), K * _powm1(x, m),
-                K * m * _powm1(x, m - 1.0) / r0)
-    if kind == POWER_LAW:
-        sv, r0, m, wv, T0 = par[5], par[6], par[7], par[10], par[11]
-        K = sv * (1.0 - wv * (T - T0))
-        if K <= 0.0:
-            return 0.0, 0.0, 0.0
-        e = 1.0 / m
-        x = q / r0
-        return K * r0 * _powm1(x, e + 1.0) / (e + 1.0), K * _powm1(x, e), K * e * _powm1(x, e - 1.0) / r0
-    if kind == ZERILLI_ARMSTRONG:
-        C1, C2, C3, C4, r0 = par[3], par[4], par[5], par[6], par[7]
-        K = (C1 + C2 * math.sqrt(max(p, 0.0))) * math.exp(-C3 * T)
-        e = C4 * T
-        x = q / r0
-        return K * r0 * _powm1(x, e + 1.0) / (e + 1.0), K * _powm1(x, e), K * e * _powm1(x, e - 1.0) / r0
-    return 0.0, 0.0, 0.0
+    K, e, r0 = viscous_coefficient(kind, par, p, T)
+    if K == 0.0:
+        return 0.0, 0.0, 0.0
+    a, b, c = viscous_shape(q, e, r0)
+    return K * a, K * b, K * c
 
 
 @nb.njit(cache=True, inline="always")
@@ -215,60 +239,78 @@ def domain_weight(k: int, T: float, transitions: np.ndarray, widths: np.ndarray)
     return a * (1.0 - b), a1 * (1.0 - b) - a * b1, a2 * (1.0 - b) - 2.0 * a1 * b1 - a * b2
 
 
-@nb.njit(cache=True)
-def stored_energy(kinds: np.ndarray, params: np.ndarray, transitions: np.ndarray, widths: np.ndarray,
-                  p: float, T: float) -> tuple:
-    """Stored plastic energy ``W^p(p, T)`` of a (blended) law and its derivatives.
+#: Columns of the per-domain table of terms frozen during one return map (see frozen_terms).
+_W, _W1, _W2, _WN, _BETA, _F, _FN, _KV, _EV, _R0 = 0, 1, 2, 3, 4, 5, 11, 13, 14, 15
+N_FROZEN = 16
 
-    Returns (W, W_p, W_pp, W_T, W_pT, W_TT), J/m^3 and per unit p / K.
+
+@nb.njit(cache=True)
+def frozen_terms(kinds: np.ndarray, params: np.ndarray, transitions: np.ndarray, widths: np.ndarray,
+                 T: float, T_n: float, p_n: float) -> np.ndarray:
+    """Everything of a (blended) law that stays fixed while ``p`` varies in one update.
+
+    Per domain (rows): weights w, w', w'' at T and w at T_n; beta; the thermal factors at T
+    (6) and at T_n (f1, f2); the viscous coefficient K, exponent e and pdot0 at (p_n, T_n).
     """
-    W = W_p = W_pp = W_T = W_pT = W_TT = 0.0
-    for k in range(kinds.shape[0]):
+    nd = kinds.shape[0]
+    out = np.zeros((nd, N_FROZEN))
+    for k in range(nd):
         w, w1, w2 = domain_weight(k, T, transitions, widths)
-        if w == 0.0 and w1 == 0.0 and w2 == 0.0:
-            continue
-        f = 1.0 - params[k, BETA]
-        S, s, s_p, S_T, s_T, S_TT = rate_independent(kinds[k], params[k], p, T)
-        W += f * w * S
-        W_p += f * w * s
-        W_pp += f * w * s_p
-        W_T += f * (w1 * S + w * S_T)
-        W_pT += f * (w1 * s + w * s_T)
-        W_TT += f * (w2 * S + 2.0 * w1 * S_T + w * S_TT)
-    return W, W_p, W_pp, W_T, W_pT, W_TT
+        wn = domain_weight(k, T_n, transitions, widths)[0]
+        out[k, _W], out[k, _W1], out[k, _W2], out[k, _WN] = w, w1, w2, wn
+        out[k, _BETA] = params[k, BETA]
+        f = thermal_factors(kinds[k], params[k], T)
+        for j in range(6):
+            out[k, _F + j] = f[j]
+        fn = thermal_factors(kinds[k], params[k], T_n)
+        out[k, _FN], out[k, _FN + 1] = fn[0], fn[3]
+        K, e, r0 = viscous_coefficient(kinds[k], params[k], p_n, T_n)
+        out[k, _KV], out[k, _EV], out[k, _R0] = K, e, r0
+    return out
 
 
 @nb.njit(cache=True)
-def dissipated_rate_independent(kinds: np.ndarray, params: np.ndarray, transitions: np.ndarray,
-                                widths: np.ndarray, p: float, T_frozen: float) -> tuple:
-    """``D(p) = beta int_0^p sigma_0 dp`` at the frozen temperature: (D, D', D'')."""
-    D = D1 = D2 = 0.0
-    for k in range(kinds.shape[0]):
-        w = domain_weight(k, T_frozen, transitions, widths)[0]
-        if w == 0.0:
-            continue
-        beta = params[k, BETA]
-        S, s, s_p, _, _, _ = rate_independent(kinds[k], params[k], p, T_frozen)
-        D += beta * w * S
-        D1 += beta * w * s
-        D2 += beta * w * s_p
-    return D, D1, D2
+def law_terms(kinds: np.ndarray, params: np.ndarray, frozen: np.ndarray, p: float, q: float) -> tuple:
+    """The law at plastic strain p and rate q (1/s), given :func:`frozen_terms`.
 
-
-@nb.njit(cache=True)
-def viscous_potential(kinds: np.ndarray, params: np.ndarray, transitions: np.ndarray, widths: np.ndarray,
-                      q: float, p_frozen: float, T_frozen: float) -> tuple:
-    """Blended rate potential ``psi*_v(q)``: (psi, psi', psi'')."""
-    v = v1 = v2 = 0.0
+    Returns three tuples: the stored energy ``W^p(p, T)`` with (W, W_p, W_pp, W_T, W_pT,
+    W_TT); the rate-independent dissipated part ``D(p)`` at T_n with (D, D', D''); the rate
+    potential ``psi*_v(q)`` at (p_n, T_n) with (psi, psi', psi''). J/m^3 and derivatives.
+    """
+    W0 = W1 = W2 = W3 = W4 = W5 = 0.0
+    D0 = D1 = D2 = 0.0
+    V0 = V1 = V2 = 0.0
     for k in range(kinds.shape[0]):
-        w = domain_weight(k, T_frozen, transitions, widths)[0]
-        if w == 0.0:
+        fr = frozen[k]
+        stored = fr[_W] != 0.0 or fr[_W1] != 0.0 or fr[_W2] != 0.0
+        if not stored and fr[_WN] == 0.0:
             continue
-        a, b, c = viscous(kinds[k], params[k], q, p_frozen, T_frozen)
-        v += w * a
-        v1 += w * b
-        v2 += w * c
-    return v, v1, v2
+        K1, k1, k1_p, K2, k2, k2_p = hardening_terms(kinds[k], params[k], p)
+        beta = fr[_BETA]
+        if stored and beta < 1.0:
+            f1, f1_T, f1_TT, f2, f2_T, f2_TT = fr[_F], fr[_F + 1], fr[_F + 2], fr[_F + 3], fr[_F + 4], fr[_F + 5]
+            S, sg, s_p = f1 * K1 + f2 * K2, f1 * k1 + f2 * k2, f1 * k1_p + f2 * k2_p
+            S_T, s_T, S_TT = f1_T * K1 + f2_T * K2, f1_T * k1 + f2_T * k2, f1_TT * K1 + f2_TT * K2
+            a, w, w1, w2 = 1.0 - beta, fr[_W], fr[_W1], fr[_W2]
+            W0 += a * w * S
+            W1 += a * w * sg
+            W2 += a * w * s_p
+            W3 += a * (w1 * S + w * S_T)
+            W4 += a * (w1 * sg + w * s_T)
+            W5 += a * (w2 * S + 2.0 * w1 * S_T + w * S_TT)
+        wn = fr[_WN]
+        if wn != 0.0:
+            bw = beta * wn
+            D0 += bw * (fr[_FN] * K1 + fr[_FN + 1] * K2)
+            D1 += bw * (fr[_FN] * k1 + fr[_FN + 1] * k2)
+            D2 += bw * (fr[_FN] * k1_p + fr[_FN + 1] * k2_p)
+            if fr[_KV] != 0.0:
+                a0, a1, a2 = viscous_shape(q, fr[_EV], fr[_R0])
+                c = wn * fr[_KV]
+                V0 += c * a0
+                V1 += c * a1
+                V2 += c * a2
+    return (W0, W1, W2, W3, W4, W5), (D0, D1, D2), (V0, V1, V2)
 
 
 @nb.njit(cache=True)

@@ -146,13 +146,15 @@ class FlowStress:
 
     def stored_energy(self, p: float, T: float) -> tuple[float, ...]:
         """(W^p, dW/dp, d2W/dp2, dW/dT, d2W/dpdT, d2W/dT2) of the blended law, J/m^3."""
-        return fs.stored_energy(*self.pack(), float(p), float(T))
+        kinds, params, trans, widths = self.pack()
+        frozen = fs.frozen_terms(kinds, params, trans, widths, float(T), float(T), float(p))
+        return fs.law_terms(kinds, params, frozen, float(p), 0.0)[0]
 
     def dissipation_potential(self, pdot: float, p: float, T: float) -> tuple[float, ...]:
         """(psi*, psi*', psi*'') at frozen (p, T): rate-independent dissipated part plus rate part."""
         kinds, params, trans, widths = self.pack()
-        D = fs.dissipated_rate_independent(kinds, params, trans, widths, float(p), float(T))
-        V = fs.viscous_potential(kinds, params, trans, widths, float(pdot), float(p), float(T))
+        frozen = fs.frozen_terms(kinds, params, trans, widths, float(T), float(T), float(p))
+        _, D, V = fs.law_terms(kinds, params, frozen, float(p), float(pdot))
         return D[1] * pdot + V[0], D[1] + V[1], V[2]
 
 

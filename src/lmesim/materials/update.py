@@ -30,7 +30,7 @@ import math
 import numba as nb
 import numpy as np
 
-from lmesim.materials.flow_stress import dissipated_rate_independent, stored_energy, viscous_potential
+from lmesim.materials.flow_stress import frozen_terms, law_terms
 
 #: Indices into the packed elastic/thermal parameter vector (see Material.pack).
 MU, KAPPA, ALPHA, C_E, T_REF, RHO_C, KAPPA0 = range(7)
@@ -106,12 +106,10 @@ def _mm(a: np.ndarray, b: np.ndarray, out: np.ndarray, ta: bool = False) -> np.n
 
 
 @nb.njit(cache=True)
-def _plastic_terms(dp, r, s, mu, T, Tn, dt, pn, kinds, params, trans, widths):
+def _plastic_terms(dp, r, s, mu, T, Tn, dt, pn, kinds, params, frozen):
     """Objective derivative f = dE/d(dp) and curvature E_dd at dp, plus the pieces reused later."""
-    Wp = stored_energy(kinds, params, trans, widths, pn + dp, T)
-    D = dissipated_rate_independent(kinds, params, trans, widths, pn + dp, Tn)
     q = T * dp / (Tn * dt)
-    V = viscous_potential(kinds, params, trans, widths, q, pn, Tn)
+    Wp, D, V = law_terms(kinds, params, frozen, pn + dp, q)
     ratio = T / Tn
     f = -SQ32 * 2.0 * s * mu * (r - SQ32 * dp) + Wp[1] + ratio * (D[1] + V[1])
     fd = 3.0 * s * mu + Wp[2] + ratio * (D[2] + V[2] * T / (Tn * dt))
@@ -150,9 +148,10 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
     s_T = -c_e
 
     # --- scalar return map: minimise over dp >= 0 (safeguarded Newton on a monotone f)
+    frozen = frozen_terms(kinds, params, trans, widths, T, T_n, p_n)
     status = OK
     dp = 0.0
-    f0, fd0, Wp, D, V, q = _plastic_terms(0.0, r, s, mu, T, T_n, dt, p_n, kinds, params, trans, widths)
+    f0, fd0, Wp, D, V, q = _plastic_terms(0.0, r, s, mu, T, T_n, dt, p_n, kinds, params, frozen)
     plastic = f0 < 0.0 and r > 0.0
     if plastic:
         # Newton on u = log(dp), safeguarded by bisection: f(e^u) is smooth in u even for
@@ -164,8 +163,7 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
         x = -f0 / fd0 if fd0 > 0.0 else 0.0
         u = math.log(x) if 0.0 < x < hi else u_hi - 1.0
         converged = False
-        f, fd, Wp, D, V, q = _plastic_terms(math.exp(u_lo), r, s, mu, T, T_n, dt, p_n, kinds, params, trans,
-                                            widths)
+        f, fd, Wp, D, V, q = _plastic_terms(math.exp(u_lo), r, s, mu, T, T_n, dt, p_n, kinds, params, frozen)
         if f >= 0.0:  # the flow is below e^-70 of the full relaxation: negligible
             u = u_lo
             converged = True
@@ -173,7 +171,7 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
             if converged:
                 break
             x = math.exp(u)
-            f, fd, Wp, D, V, q = _plastic_terms(x, r, s, mu, T, T_n, dt, p_n, kinds, params, trans, widths)
+            f, fd, Wp, D, V, q = _plastic_terms(x, r, s, mu, T, T_n, dt, p_n, kinds, params, frozen)
             if abs(f) <= 1e-15 * tau_tr:
                 converged = True
                 break
@@ -190,8 +188,8 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
         dp = math.exp(u)
         if not converged:
             status = NOT_CONVERGED
-        f, fd, Wp, D, V, q = _plastic_terms(dp, r, s, mu, T, T_n, dt, p_n, kinds, params, trans, widths)
-    D_n = dissipated_rate_independent(kinds, params, trans, widths, p_n, T_n)[0]
+        f, fd, Wp, D, V, q = _plastic_terms(dp, r, s, mu, T, T_n, dt, p_n, kinds, params, frozen)
+    D_n = law_terms(kinds, params, frozen, p_n, 0.0)[1][0]
 
     # --- reduced energy in (r, theta, T) and its derivatives
     re = r - SQ32 * dp
