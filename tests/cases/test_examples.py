@@ -17,7 +17,7 @@ NAMES = [name for name, _, _ in shipped_cases()]
 
 def test_examples_exist():
     assert {"conduction_plate", "patch_test", "lame_cylinder", "energy_split_power_law", "energy_split_johnson_cook",
-            "norton_hoff_p265gh", "p265gh_johnson_cook_blend"} <= set(NAMES)
+            "norton_hoff_p265gh", "p265gh_johnson_cook_blend", "creep_norton_hoff_p265gh"} <= set(NAMES)
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -37,6 +37,9 @@ def test_example_checks_and_runs(name, tmp_path):
         assert abs(metrics["final_stress_xx_Pa:stored"] / metrics["final_stress_xx_Pa:dissipated"] - 1) < 0.01
         assert metrics["final_T_K:dissipated"] - metrics["final_T_K:stored"] > 50.0
         assert metrics["stored_J_m3:dissipated"] == 0.0 and metrics["stored_J_m3:stored"] > 0.0
+    if name == "creep_norton_hoff_p265gh":
+        assert abs(metrics["final_stress_xx_Pa"] / 250e6 - 1.0) < 1e-9
+        assert metrics["final_p"] > 1e-3
     if summary["analysis"] == "material_point":
         for key, value in metrics.items():
             if key.startswith("max_flow_stress_deviation"):

@@ -198,14 +198,24 @@ def _plots(run: RunDirectory, case: Case, histories: list[tuple[str, History, Ma
     xlabel = "shear strain gamma [-]" if shear else "true axial strain [-]"
     label = [n or case.name for n, _, _ in histories]
     curves = [(lab, h["strain"], h[comp] / 1e6) for lab, (_, h, _) in zip(label, histories, strict=True)]
-    flow = [(f"{lab}: {'sigma_y/sqrt(3)' if shear else 'sigma_y(p, pdot, T)'} of the law", h["strain"][h["p"] > 0],
-             m.flow.flow_stress(h["p"], h["pdot_1_s"], h["T_K"])[h["p"] > 0] / 1e6 / (np.sqrt(3) if shear else 1.0))
-            for lab, (_, h, m) in zip(label, histories, strict=True)]
+    flow = []
+    for lab, (_, h, m) in zip(label, histories, strict=True):
+        # the laws bound the Kirchhoff stress: shown as a Cauchy stress, sigma_y / J
+        J = h["F_xx"] * h["F_yy"] * h["F_zz"]  # F is diagonal, or upper triangular in shear
+        on = h["p"] > 0
+        law = m.flow.flow_stress(h["p"], h["pdot_1_s"], h["T_K"]) / J / (np.sqrt(3) if shear else 1.0)
+        flow.append((f"{lab}: {'sigma_y / (J sqrt 3)' if shear else 'sigma_y / J'} of the law", h["strain"][on],
+                     law[on] / 1e6))
     plot_curves(run.plots / "stress_strain.png", curves, flow, xlabel, f"Cauchy {comp[:-3]} [MPa]",
                 f"{case.name}: stress")
     plot_curves(run.plots / "temperature_strain.png",
                 [(lab, h["strain"], h["T_K"]) for lab, (_, h, _) in zip(label, histories, strict=True)], [],
                 xlabel, "temperature [K]", f"{case.name}: temperature")
+    plot_curves(run.plots / "strain_time.png",
+                [(f"{lab}: {'gamma' if shear else 'strain'}", h.time_s, h["strain"])
+                 for lab, (_, h, _) in zip(label, histories, strict=True)]
+                + [(f"{lab}: p", h.time_s, h["p"]) for lab, (_, h, _) in zip(label, histories, strict=True)],
+                [], "time [s]", "strain [-]", f"{case.name}: strain and equivalent plastic strain")
     energy = []
     for lab, (_, h, _) in zip(label, histories, strict=True):
         energy += [(f"dissipated energy, run {lab!r}", h["strain"], h["dissipated_J_m3"] / 1e6),
