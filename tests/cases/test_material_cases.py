@@ -116,3 +116,20 @@ def test_preset_with_overrides_and_variants(tmp_path):
     rise_full, rise_half = m["final_T_K:full"] - 293.15, m["final_T_K:half"] - 293.15
     # Table 4.3 has a rate term (always dissipated): the half split heats between 50 % and 100 %
     assert 0.5 * rise_full < rise_half < rise_full
+
+
+def test_a_load_the_material_cannot_carry_fails_cleanly_and_keeps_the_history(tmp_path, capsys):
+    material = STEEL + '\n[[material.flow_stress]]\nmodel = "linear"\nyield_stress_Pa = 3.0e8\n'
+    path = write(tmp_path, material)
+    text = path.read_text().replace('path = "uniaxial_strain_rate"\nstrain_rate_1_s = 1.0',
+                                    'path = "uniaxial_stress"\nstress_Pa = { times_s = [0.0, 0.05], values = '
+                                    '[0.0, 6.0e8] }')
+    path.write_text(text.replace('temperature = "adiabatic"', 'temperature = "imposed"'))
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out)]) == 1
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed"
+    assert "t = " in summary["message"] and "step" in summary["message"]
+    rows = (out / "history.csv").read_text().strip().splitlines()
+    assert 10 < len(rows) < 52  # the elastic part (up to 300 MPa, about half the steps) was kept
+    assert "failed" in capsys.readouterr().err
