@@ -134,3 +134,17 @@ def test_simple_shear_is_isochoric_and_yields_at_the_shear_flow_stress():
     assert hist.status == "completed"
     # small shear after yield: tau ~ sigma_y / sqrt(3)
     np.testing.assert_allclose(hist["stress_xy_Pa"][-1], 300e6 / np.sqrt(3), rtol=5e-3)
+
+
+def test_imposed_temperature_history_softens_the_flow_stress_on_the_way():
+    from lmesim.solver.conditions import TimeFunction
+
+    law = single_law("linear", 1.0, yield_stress_Pa=300e6, hardening_modulus_Pa=500e6, omega_1_K=1e-3)
+    mat = Material("lin", flow=law, **NO_EXPANSION)
+    ramp = TimeFunction.from_lists([0.0, 0.3], [293.15, 693.15])
+    hist = run_material_point(mat, Loading("uniaxial_strain_rate", "imposed", ramp, rate=lambda t: 1.0), 0.3, 5e-4)
+    assert hist.status == "completed"
+    np.testing.assert_allclose(hist["T_K"], [ramp(t) for t in hist.time_s], rtol=1e-14)
+    plastic = hist["p"] > 0.02
+    expected = (300e6 + 500e6 * hist["p"]) * (1.0 - 1e-3 * (hist["T_K"] - 293.15))
+    np.testing.assert_allclose(hist["mises_kirchhoff_Pa"][plastic], expected[plastic], rtol=3e-3)

@@ -83,3 +83,27 @@ def test_reference_state_is_stress_free_and_thermal_stress_has_the_right_sign(ma
     # heated at fixed shape: pressure 3 kappa alpha dT (compressive), exactly at small strain
     expected = -3.0 * mat.bulk_modulus_Pa * mat.expansion_1_K * 10.0
     np.testing.assert_allclose(np.diag(res.P[1]), expected, rtol=1e-12)
+
+
+def test_parallel_and_serial_kernels_agree_and_state_lives_on_the_material_points(materials):
+    from lmesim.geometry.material_points import MaterialPoints
+    from lmesim.materials.state import PARALLEL_THRESHOLD
+
+    m = PARALLEL_THRESHOLD + 44
+    update = ConstitutiveUpdate(materials["P265GH_johnson_cook"])
+    points = MaterialPoints(np.zeros((m, 2)), np.ones(m), np.ones(m), np.zeros(m, dtype=np.int64))
+    update.init_state(points, 600.0)
+    rng = np.random.default_rng(5)
+    F = np.eye(3) + 0.02 * rng.standard_normal((m, 3, 3))
+    T = rng.uniform(590.0, 620.0, m)
+    many = update.evaluate(points, F, T, DT)
+    few = FieldStore(1)
+    update.init_state(few, 600.0)
+    for i in (0, 17, m - 1):
+        one = update.evaluate(few, F[i : i + 1], T[i : i + 1], DT)
+        np.testing.assert_array_equal(one.A[0], many.A[i])
+        np.testing.assert_array_equal(one.value[0], many.value[i])
+    update.commit(points, F, T, many)
+    np.testing.assert_array_equal(points["p"], many.p)
+    np.testing.assert_array_equal(points["T_prev"], T)
+    assert {"Fp", "p", "rho_eta", "free_energy", "F_prev", "T_prev", "dissipation"} <= set(points)
