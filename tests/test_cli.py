@@ -66,6 +66,9 @@ def test_check_and_cases(tmp_path, capsys):
     assert main(["check", str(_write(tmp_path, PLATE))]) == 0
     assert main(["cases"]) == 0
     assert "conduction_plate" in capsys.readouterr().out
+    assert main(["materials"]) == 0
+    out = capsys.readouterr().out
+    assert "P265GH_johnson_cook" in out and "Table 5.2" in out
 
 
 BAD_CASES = {

@@ -27,6 +27,7 @@ def _parser() -> argparse.ArgumentParser:
     chk = sub.add_parser("check", help="validate a case file without running it")
     chk.add_argument("case")
     sub.add_parser("cases", help="list the shipped examples")
+    sub.add_parser("materials", help="list the shipped material presets (docs/materials.md)")
     return p
 
 
@@ -37,6 +38,14 @@ def main(argv: list[str] | None = None) -> int:
     from lmesim.cases.registry import resolve, shipped_cases
     from lmesim.cases.runner import INPUT_ERRORS, check_case, run_case
 
+    if args.command == "materials":
+        from lmesim.materials.presets import PRESETS
+
+        for name, factory in PRESETS.items():
+            mat = factory()
+            laws = " + ".join(d.model for d in mat.flow.domains)
+            sys.stdout.write(f"{name:24s} {laws:28s} {mat.source}\n")
+        return 0
     if args.command == "cases":
         for name, _path, desc in shipped_cases():
             sys.stdout.write(f"{name:28s} {desc}\n")
