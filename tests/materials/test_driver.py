@@ -32,11 +32,15 @@ def test_uniaxial_tension_follows_the_flow_stress_curve(materials, name):
     # sigma_y at the point's own plastic rate (which lags the imposed one while the elastic
     # strain still grows)
     expected = materials[name].flow.flow_stress(hist["p"][plastic], hist["pdot_1_s"][plastic], T0)
-    # the laws bound the Kirchhoff stress J sigma (energies per reference volume); J here is
-    # the elastic and thermal dilatation (0.6 % at 157 K above T_r)
-    kirchhoff = hist["stress_xx_Pa"][plastic] * hist["F_xx"][plastic] * hist["F_yy"][plastic] * hist["F_zz"][plastic]
-    np.testing.assert_allclose(kirchhoff, hist["mises_kirchhoff_Pa"][plastic], rtol=1e-9)
-    err = np.abs(kirchhoff / expected - 1.0).max()
+    # the laws are true-stress laws: their energies are scaled from the thermally dilated
+    # volume J_th, so they bound tau / J_th = J_el sigma; the Cauchy stress itself differs by
+    # the elastic dilatation J_el (0.1-0.3 % here)
+    mat = materials[name]
+    s = 1.0 - mat.modulus_temperature_coefficient_1_K * (T0 - mat.reference_temperature_K)
+    J_th = np.exp(3.0 * mat.expansion_1_K * (T0 - mat.reference_temperature_K) / s)
+    J = (hist["F_xx"] * hist["F_yy"] * hist["F_zz"])[plastic]
+    assert np.abs(hist["stress_xx_Pa"][plastic] / expected - 1.0).max() < 1e-2
+    err = np.abs(hist["stress_xx_Pa"][plastic] * J / J_th / expected - 1.0).max()
     assert err < 5e-3, f"{name}: largest deviation from sigma_y(p, pdot, T) {err:.2e}"
 
 

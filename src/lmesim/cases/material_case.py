@@ -168,10 +168,10 @@ def run_point_case(case: Case, out: str | Path) -> dict[str, Any]:
         run.write_points(float(longest.time_s[k]), x, data)
     metrics: dict[str, float] = {}
     for (_name, h, mat), s in zip(histories, suffix, strict=True):
-        # self-check: |tau_Mises / sigma_y(p, pdot, T) - 1| once p > 1 % (the first plastic steps
-        # carry the one-step lag of the hardening in the rate term, see docs/materials.md)
+        # self-check: |tau_Mises / J_th / sigma_y(p, pdot, T) - 1| once p > 1 % (the first plastic
+        # steps carry the one-step lag of the hardening in the rate term, see docs/materials.md)
         plastic = (h["p"] > 0.01) & (h["pdot_1_s"] > 0.0)
-        dev = np.abs(h["mises_kirchhoff_Pa"][plastic] / mat.flow.flow_stress(
+        dev = np.abs(h["mises_kirchhoff_Pa"][plastic] / h["thermal_dilatation"][plastic] / mat.flow.flow_stress(
             h["p"][plastic], h["pdot_1_s"][plastic], h["T_K"][plastic]) - 1.0)
         metrics.update({f"final_strain{s}": float(h["strain"][-1]), f"final_stress_xx_Pa{s}": float(
             h["stress_xx_Pa"][-1]), f"final_stress_xy_Pa{s}": float(h["stress_xy_Pa"][-1]),
@@ -200,11 +200,12 @@ def _plots(run: RunDirectory, case: Case, histories: list[tuple[str, History, Ma
     curves = [(lab, h["strain"], h[comp] / 1e6) for lab, (_, h, _) in zip(label, histories, strict=True)]
     flow = []
     for lab, (_, h, m) in zip(label, histories, strict=True):
-        # the laws bound the Kirchhoff stress: shown as a Cauchy stress, sigma_y / J
+        # the laws bound tau / J_th: shown as a Cauchy stress, sigma_y J_th / J
         J = h["F_xx"] * h["F_yy"] * h["F_zz"]  # F is diagonal, or upper triangular in shear
         on = h["p"] > 0
-        law = m.flow.flow_stress(h["p"], h["pdot_1_s"], h["T_K"]) / J / (np.sqrt(3) if shear else 1.0)
-        flow.append((f"{lab}: {'sigma_y / (J sqrt 3)' if shear else 'sigma_y / J'} of the law", h["strain"][on],
+        law = (m.flow.flow_stress(h["p"], h["pdot_1_s"], h["T_K"]) * h["thermal_dilatation"] / J
+               / (np.sqrt(3) if shear else 1.0))
+        flow.append((f"{lab}: {'sigma_y / sqrt 3' if shear else 'sigma_y'} of the law", h["strain"][on],
                      law[on] / 1e6))
     plot_curves(run.plots / "stress_strain.png", curves, flow, xlabel, f"Cauchy {comp[:-3]} [MPa]",
                 f"{case.name}: stress")

@@ -64,15 +64,17 @@ def tangent_table() -> list[str]:
 
 
 def flow_curve_table() -> list[str]:
-    rows = ["| model | T [K] | plastic steps (p > 0.02) | max abs(tau_Mises / sigma_y - 1) |", "|---|---|---|---|"]
+    rows = ["| model | T [K] | plastic steps (p > 0.02) | max abs(tau_Mises / (J_th sigma_y) - 1) | "
+            "max abs(sigma_Cauchy / sigma_y - 1) |", "|---|---|---|---|---|"]
     for name, mat in _models().items():
         T0 = _temperature(name)
         hist = run_material_point(mat, Loading("uniaxial_strain_rate", "imposed", lambda t, T0=T0: T0,
                                                rate=lambda t: 0.5), 0.6, 1e-3)
         sel = hist["p"] > 0.02
-        dev = np.abs(hist["mises_kirchhoff_Pa"][sel] / mat.flow.flow_stress(hist["p"][sel], hist["pdot_1_s"][sel],
-                                                                            T0) - 1.0)
-        rows.append(f"| {name} | {T0:.0f} | {int(sel.sum())} | {dev.max():.2e} |")
+        law = mat.flow.flow_stress(hist["p"][sel], hist["pdot_1_s"][sel], T0)
+        dev = np.abs(hist["mises_kirchhoff_Pa"][sel] / hist["thermal_dilatation"][sel] / law - 1.0)
+        cauchy = np.abs(hist["stress_xx_Pa"][sel] / law - 1.0)
+        rows.append(f"| {name} | {T0:.0f} | {int(sel.sum())} | {dev.max():.2e} | {cauchy.max():.2e} |")
     return rows
 
 
@@ -258,10 +260,12 @@ Norton-Hoff has no elastic domain: its "elastic" row is a tiny viscous flow.
 
 ### Flow curves in uniaxial tension
 
-Isothermal tension at 0.5 /s to a true strain of 0.6 in 600 steps; worst deviation of the
-Kirchhoff Mises stress (the stress the laws bound, energies being per reference volume) from
-sigma_y(p, pdot, T) of the law at the point's own plastic rate, once p > 0.02.
-Requirement: < 0.5 %.
+Isothermal tension at 0.5 /s to a true strain of 0.6 in 600 steps, against sigma_y(p, pdot, T)
+of the law at the point's own plastic rate, once p > 0.02. The laws are true-stress laws:
+their energies are per thermally dilated volume (scaled by J_th = exp(3 alpha (T - T_r) / s)
+to the reference volume), so they bound tau / J_th; the Cauchy stress differs from that by
+the elastic dilatation J / J_th, about exp(tr sigma / (3 kappa)), only: 0.1 % at 300-500 MPa,
+0.5 % at the 2-3 GPa that the Norton-Hoff sets reach at 450 K and 1 /s. Requirement: < 0.5 %.
 
 {flow}
 

@@ -30,7 +30,8 @@ TEMPERATURE_MODES = ("imposed", "adiabatic")
 
 #: History quantities, in column order (documented in docs/outputs.md).
 QUANTITIES = ("strain", "F_xx", "F_yy", "F_zz", "F_xy", "stress_xx_Pa", "stress_yy_Pa", "stress_zz_Pa",
-              "stress_xy_Pa", "mises_Pa", "mises_kirchhoff_Pa", "p", "pdot_1_s", "T_K", "flow_stress_Pa",
+              "stress_xy_Pa", "mises_Pa", "mises_kirchhoff_Pa", "thermal_dilatation", "p", "pdot_1_s", "T_K",
+              "flow_stress_Pa",
               "dissipated_J_m3", "stored_J_m3", "plastic_work_J_m3", "entropy_J_m3K")
 
 
@@ -195,6 +196,7 @@ def _row(update, store, F, T, strain, pdot, plastic_work, res, material) -> dict
     stored = float(material.flow.stored_energy(p, T)[0])
     return {"strain": strain, "F_xx": F[0, 0], "F_yy": F[1, 1], "F_zz": F[2, 2], "F_xy": F[0, 1],
             "stress_xx_Pa": sigma[0, 0], "stress_yy_Pa": sigma[1, 1], "stress_zz_Pa": sigma[2, 2],
-            "stress_xy_Pa": sigma[0, 1], "mises_Pa": mises, "mises_kirchhoff_Pa": mises * J, "p": p,
+            "stress_xy_Pa": sigma[0, 1], "mises_Pa": mises, "mises_kirchhoff_Pa": mises * J,
+            "thermal_dilatation": float(material.thermal_dilatation(T)), "p": p,
             "pdot_1_s": pdot, "T_K": T, "flow_stress_Pa": flow, "dissipated_J_m3": float(store["dissipation"][0]),
             "stored_J_m3": stored, "plastic_work_J_m3": plastic_work, "entropy_J_m3K": float(store["rho_eta"][0])}

@@ -246,11 +246,13 @@ N_FROZEN = 16
 
 @nb.njit(cache=True)
 def frozen_terms(kinds: np.ndarray, params: np.ndarray, transitions: np.ndarray, widths: np.ndarray,
-                 T: float, T_n: float, p_n: float) -> np.ndarray:
+                 T: float, T_n: float, p_n: float, vol: tuple = (1.0, 0.0, 0.0, 1.0)) -> np.ndarray:
     """Everything of a (blended) law that stays fixed while ``p`` varies in one update.
 
     Per domain (rows): weights w, w', w'' at T and w at T_n; beta; the thermal factors at T
     (6) and at T_n (f1, f2); the viscous coefficient K, exponent e and pdot0 at (p_n, T_n).
+    ``vol = (J, dJ/dT, d2J/dT2 at T, J at T_n)`` scales every plastic energy from the
+    thermally dilated volume to the reference volume (1 for the law itself).
     """
     nd = kinds.shape[0]
     out = np.zeros((nd, N_FROZEN))
@@ -259,13 +261,16 @@ def frozen_terms(kinds: np.ndarray, params: np.ndarray, transitions: np.ndarray,
         wn = domain_weight(k, T_n, transitions, widths)[0]
         out[k, _W], out[k, _W1], out[k, _W2], out[k, _WN] = w, w1, w2, wn
         out[k, _BETA] = params[k, BETA]
+        J, J1, J2, Jn = vol
         f = thermal_factors(kinds[k], params[k], T)
-        for j in range(6):
-            out[k, _F + j] = f[j]
+        for j in (0, 3):
+            out[k, _F + j] = J * f[j]
+            out[k, _F + j + 1] = J1 * f[j] + J * f[j + 1]
+            out[k, _F + j + 2] = J2 * f[j] + 2.0 * J1 * f[j + 1] + J * f[j + 2]
         fn = thermal_factors(kinds[k], params[k], T_n)
-        out[k, _FN], out[k, _FN + 1] = fn[0], fn[3]
+        out[k, _FN], out[k, _FN + 1] = Jn * fn[0], Jn * fn[3]
         K, e, r0 = viscous_coefficient(kinds[k], params[k], p_n, T_n)
-        out[k, _KV], out[k, _EV], out[k, _R0] = K, e, r0
+        out[k, _KV], out[k, _EV], out[k, _R0] = Jn * K, e, r0
     return out
 
 

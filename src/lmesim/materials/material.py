@@ -226,6 +226,16 @@ class Material:
         out[RHO_C] = self.density_kg_m3 * self.heat_capacity_J_kgK
         return out
 
+    def thermal_dilatation(self, T: np.ndarray | float) -> np.ndarray:
+        """Volume ratio J_th of free thermal expansion from T_r to T: ``exp(3 alpha (T - T_r) / s(T))``.
+
+        The plastic energies of the laws are per thermally dilated volume and scaled by J_th,
+        so the laws bound ``tau / J_th`` (= the Cauchy stress up to the elastic dilatation).
+        """
+        T = np.asarray(T, dtype=float)
+        s = 1.0 - self.modulus_temperature_coefficient_1_K * (T - self.reference_temperature_K)
+        return np.exp(3.0 * self.expansion_1_K * (T - self.reference_temperature_K) / s)
+
     def melting_temperature_K(self) -> float:
         """Lowest Johnson-Cook melting temperature of the law (inf when none)."""
         temps = [d.value("melting_temperature_K") for d in self.flow.domains if d.model == "johnson_cook"

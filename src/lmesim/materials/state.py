@@ -28,7 +28,7 @@ import numpy as np
 
 from lmesim.geometry.material_points import FieldStore
 from lmesim.materials.material import Material
-from lmesim.materials.update import BAD_JACOBIAN, NOT_CONVERGED, update_many, update_serial
+from lmesim.materials.update import BAD_JACOBIAN, MODULI_VANISH, NOT_CONVERGED, update_many, update_serial
 
 STATE_FIELDS = ("Fp", "p", "rho_eta", "free_energy", "F_prev", "T_prev", "dissipation")
 
@@ -48,7 +48,8 @@ class UpdateResult:
     dPdT = d2W_n/dFdT (m, 3, 3) Pa/K; dWdT (m,) J/(m^3 K); d2WdT2 (m,) J/(m^3 K^2).
     The trial internal state (Fp, p, rho_eta, free_energy), the energy dissipated in
     the step (J/m^3), the Kirchhoff Mises stress (Pa), the plastic increment dp and a
-    status per point (0 ok, 1 bad det F or T, 2 return map not converged) come along.
+    status per point (0 ok, 1 bad det F or T, 2 return map not converged, 3 moduli vanish)
+    come along.
     """
 
     value: np.ndarray
@@ -118,7 +119,8 @@ class ConstitutiveUpdate:
         bad = np.flatnonzero(res.status != 0)
         if bad.size:
             i = int(bad[0])
-            why = {BAD_JACOBIAN: "det F <= 0 or T <= 0", NOT_CONVERGED: "return map did not converge"}.get(
+            why = {BAD_JACOBIAN: "det F <= 0 or T <= 0", NOT_CONVERGED: "return map did not converge",
+                   MODULI_VANISH: "elastic moduli vanish: c_E (T - T_r) > 0.95"}.get(
                 int(res.status[i]), "unknown failure")
             raise ConstitutiveError(f"{when}: constitutive update failed at {bad.size} point(s), "
                                     f"first at point {i}: {why}")

@@ -37,7 +37,7 @@ MU, KAPPA, ALPHA, C_E, T_REF, RHO_C, KAPPA0 = range(7)
 SQ32 = math.sqrt(1.5)
 
 #: status codes of the update
-OK, BAD_JACOBIAN, NOT_CONVERGED = 0, 1, 2
+OK, BAD_JACOBIAN, NOT_CONVERGED, MODULI_VANISH = 0, 1, 2, 3
 
 
 @nb.njit(cache=True)
@@ -136,6 +136,10 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
         scalars[:] = np.nan
         scalars[9] = BAD_JACOBIAN
         return
+    if not (1.0 - c_e * (max(T, T_n) - Tr) > 0.05):
+        scalars[:] = np.nan
+        scalars[9] = MODULI_VANISH
+        return
     lam, Q = _eig_sym3(Ce)
     eps = np.empty(3)
     for i in range(3):
@@ -148,7 +152,15 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
     s_T = -c_e
 
     # --- scalar return map: minimise over dp >= 0 (safeguarded Newton on a monotone f)
-    frozen = frozen_terms(kinds, params, trans, widths, T, T_n, p_n)
+    # the laws give true (Cauchy-like) stresses: scale their energies from the thermally
+    # dilated volume to the reference one, J_th = exp(u), u = 3 alpha (T - T_r) / s(T)
+    u = 3.0 * alpha * (T - Tr) / s
+    u1 = 3.0 * alpha / (s * s)
+    u2 = 6.0 * alpha * c_e / (s * s * s)
+    Jth = math.exp(u)
+    s_n = 1.0 - c_e * (T_n - Tr)
+    vol = (Jth, u1 * Jth, (u2 + u1 * u1) * Jth, math.exp(3.0 * alpha * (T_n - Tr) / s_n))
+    frozen = frozen_terms(kinds, params, trans, widths, T, T_n, p_n, vol)
     status = OK
     dp = 0.0
     f0, fd0, Wp, D, V, q = _plastic_terms(0.0, r, s, mu, T, T_n, dt, p_n, kinds, params, frozen)
