@@ -41,3 +41,17 @@ def test_flux_is_objective_and_identity_at_rest():
     np.testing.assert_allclose(a.flux, b.flux, rtol=1e-12)
     rest = conduction_terms(g, np.broadcast_to(np.eye(3), (2, 3, 3)), np.full(2, 400.0), 10.0, 1.0)
     np.testing.assert_allclose(rest.flux, -10.0 * g, rtol=1e-14)
+
+
+def test_the_update_returns_the_conduction_term_of_the_pointwise_potential():
+    from lmesim.geometry.material_points import FieldStore
+    from lmesim.materials import ConstitutiveUpdate, preset
+
+    mat = preset("P265GH_johnson_cook")
+    update = ConstitutiveUpdate(mat)
+    store = FieldStore(2)
+    update.init_state(store, 500.0)
+    g = np.array([[1e4, 0.0, 0.0], [0.0, -2e3, 0.0]])
+    res = update.evaluate(store, np.broadcast_to(np.eye(3), (2, 3, 3)), np.full(2, 500.0), 0.1, grad_T=g)
+    np.testing.assert_allclose(res.conduction.flux, -mat.conductivity_W_mK * g, rtol=1e-14)
+    assert update.evaluate(store, np.broadcast_to(np.eye(3), (2, 3, 3)), np.full(2, 500.0), 0.1).conduction is None

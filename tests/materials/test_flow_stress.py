@@ -66,7 +66,7 @@ def test_blend_is_continuous_and_reaches_each_domain_outside_its_band():
 
 def test_johnson_cook_reads_the_thesis_table_in_standard_form():
     """Table 5.2 prints p^(1/n) with n = 2.632 and T*^(1/m) with m = 0.714 (low domain)."""
-    law = FlowStress((preset("P265GH_johnson_cook").flow.domains[0],))
+    law = preset("P265GH_johnson_cook").flow.domains[0].law()
     p, T = 0.3, 573.15 + 0.5 * 1200.0
     thesis = (330e6 + 280e6 * p ** (1 / 2.632)) * (1 - 0.5 ** (1 / 0.714))
     np.testing.assert_allclose(law.flow_stress(p, 0.05, T), thesis, rtol=1e-12)

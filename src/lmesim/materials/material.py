@@ -48,7 +48,24 @@ class FlowDomain:
         out[fs.BETA] = self.dissipated_fraction
         return out
 
+    def law(self) -> FlowStress:
+        """This domain alone as a law (its W^p, psi* and sigma_y over all temperatures)."""
+        return FlowStress((self,))
+
+    def flow_stress(self, p: np.ndarray | float, pdot: np.ndarray | float, T: np.ndarray | float) -> np.ndarray:
+        """sigma_y(p, pdot, T) of this model, Pa."""
+        return self.law().flow_stress(p, pdot, T)
+
+    def stored_energy(self, p: float, T: float) -> tuple[float, ...]:
+        """(W^p, dW/dp, d2W/dp2, dW/dT, d2W/dpdT, d2W/dT2), J/m^3 (see FlowStress)."""
+        return self.law().stored_energy(p, T)
+
+    def dissipation_potential(self, pdot: float, p: float, T: float) -> tuple[float, ...]:
+        """(psi*, psi*', psi*'') at frozen (p, T) (see FlowStress)."""
+        return self.law().dissipation_potential(pdot, p, T)
+
     def value(self, name: str) -> float:
+        """A parameter's value (its default when not given; nan when required and missing)."""
         spec = {n: d for n, _u, d in fs.PARAMETERS[self.model]}
         v = self.parameters.get(name, spec[name])
         return math.nan if v is None else float(v)

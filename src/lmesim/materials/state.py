@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lmesim.geometry.material_points import FieldStore
+from lmesim.materials.conduction import ConductionTerms, conduction_terms
 from lmesim.materials.material import Material
 from lmesim.materials.update import BAD_JACOBIAN, MODULI_VANISH, NOT_CONVERGED, update_many, update_serial
 
@@ -49,7 +50,9 @@ class UpdateResult:
     The trial internal state (Fp, p, rho_eta, free_energy), the energy dissipated in
     the step (J/m^3), the Kirchhoff Mises stress (Pa), the plastic increment dp and a
     status per point (0 ok, 1 bad det F or T, 2 return map not converged, 3 moduli vanish)
-    come along.
+    come along. With a temperature gradient, ``conduction`` holds the ``-dt chi`` term of the
+    pointwise potential (value, gradient, Fourier flux, conduction block): the whole pointwise
+    potential is then ``value + conduction.value``.
     """
 
     value: np.ndarray
@@ -66,6 +69,7 @@ class UpdateResult:
     mises_kirchhoff: np.ndarray
     dp: np.ndarray
     status: np.ndarray
+    conduction: ConductionTerms | None = None
 
     def cauchy(self, F: np.ndarray) -> np.ndarray:
         """Cauchy stress sigma = P F^T / det F, (m, 3, 3) Pa."""
@@ -97,8 +101,14 @@ class ConstitutiveUpdate:
         store["rho_eta"][:] = res.rho_eta
         store["free_energy"][:] = res.free_energy
 
-    def evaluate(self, store: FieldStore, F: np.ndarray, T: np.ndarray, dt: float) -> UpdateResult:
-        """W_n and derivatives at trial F (m, 3, 3) and T (m,) K for a step of dt seconds."""
+    def evaluate(self, store: FieldStore, F: np.ndarray, T: np.ndarray, dt: float,
+                 grad_T: np.ndarray | None = None) -> UpdateResult:
+        """W_n and derivatives at trial F (m, 3, 3) and T (m,) K for a step of dt seconds.
+
+        grad_T : (m, 3) reference temperature gradient, K/m; when given, the conduction term
+            (formulation notes section 2) is evaluated too, with J C^-1 and T at the start
+            of the step.
+        """
         m = store.count
         F = np.ascontiguousarray(F, dtype=float).reshape(m, 3, 3)
         T = np.ascontiguousarray(np.broadcast_to(np.asarray(T, dtype=float), (m,)))
@@ -110,9 +120,14 @@ class ConstitutiveUpdate:
         kernel = update_many if m >= PARALLEL_THRESHOLD else update_serial
         kernel(F, T, store["Fp"], store["p"], store["T_prev"], store["rho_eta"], store["free_energy"], float(dt),
                self._elastic, *self._flow, P, A, dPdT, Fp, sc)
+        conduction = None
+        if grad_T is not None:
+            conduction = conduction_terms(np.asarray(grad_T, dtype=float).reshape(m, 3), store["F_prev"],
+                                          store["T_prev"], self.material.conductivity_W_mK, dt)
         return UpdateResult(value=sc[:, 0], P=P, A=A, dPdT=dPdT, dWdT=sc[:, 1], d2WdT2=sc[:, 2], Fp=Fp,
                             p=sc[:, 3], rho_eta=sc[:, 4], free_energy=sc[:, 5], step_dissipation=sc[:, 6],
-                            mises_kirchhoff=sc[:, 7], dp=sc[:, 8], status=sc[:, 9].astype(np.int64))
+                            mises_kirchhoff=sc[:, 7], dp=sc[:, 8], status=sc[:, 9].astype(np.int64),
+                            conduction=conduction)
 
     @staticmethod
     def _check(res: UpdateResult, when: str) -> None:
