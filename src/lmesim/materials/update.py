@@ -151,16 +151,16 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
     s = 1.0 - c_e * (T - Tr)
     s_T = -c_e
 
-    # --- scalar return map: minimise over dp >= 0 (safeguarded Newton on a monotone f)
     # the laws give true (Cauchy-like) stresses: scale their energies from the thermally
-    # dilated volume to the reference one, J_th = exp(u), u = 3 alpha (T - T_r) / s(T)
-    u = 3.0 * alpha * (T - Tr) / s
-    u1 = 3.0 * alpha / (s * s)
-    u2 = 6.0 * alpha * c_e / (s * s * s)
-    Jth = math.exp(u)
+    # dilated volume to the reference one, J_th = exp(v), v = 3 alpha (T - T_r) / s(T)
+    v1 = 3.0 * alpha / (s * s)
+    v2 = 6.0 * alpha * c_e / (s * s * s)
+    Jth = math.exp(3.0 * alpha * (T - Tr) / s)
     s_n = 1.0 - c_e * (T_n - Tr)
-    vol = (Jth, u1 * Jth, (u2 + u1 * u1) * Jth, math.exp(3.0 * alpha * (T_n - Tr) / s_n))
+    vol = (Jth, v1 * Jth, (v2 + v1 * v1) * Jth, math.exp(3.0 * alpha * (T_n - Tr) / s_n))
     frozen = frozen_terms(kinds, params, trans, widths, T, T_n, p_n, vol)
+
+    # --- scalar return map: minimise over dp >= 0 (safeguarded Newton on a monotone f)
     status = OK
     dp = 0.0
     f0, fd0, Wp, D, V, q = _plastic_terms(0.0, r, s, mu, T, T_n, dt, p_n, kinds, params, frozen)
