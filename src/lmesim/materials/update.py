@@ -10,6 +10,9 @@ Ortiz 2006; thesis eqs 2.51-2.57, formulation notes section 2). Given ``F`` and 
 with the Hencky energy ``W^e = s(T) [mu |dev e|^2 + kappa/2 (tr e)^2] - 3 kappa alpha (T - T_r) tr e``,
 ``e = 1/2 log(F^eT F^e)``, ``s(T) = 1 - c_E (T - T_r)`` (temperature-dependent moduli,
 ``c_E = 0`` by default), and the heat-capacity energy ``W^T = rho0 c [(T - T_r) - T log(T/T_r)]``.
+The flow-stress laws are true-stress laws: ``W^p``, ``D`` and ``psi*_v`` are per thermally
+dilated volume and carry the factor ``J_th = exp(3 alpha (T - T_r) / s)`` (at T for ``W^p``,
+at T_n for the dissipated parts), so that they bound ``tau / J_th``.
 The plastic flow ``F^p_{n+1} = exp(sqrt(3/2) dp N) F^p_n`` (exponential map) keeps
 ``det F^p = 1``; ``N`` is the unit deviatoric direction of the trial log strain, which is
 optimal, so the minimisation reduces to one convex scalar problem in ``dp >= 0``.
