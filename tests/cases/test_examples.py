@@ -17,7 +17,8 @@ NAMES = [name for name, _, _ in shipped_cases()]
 
 def test_examples_exist():
     assert {"conduction_plate", "patch_test", "lame_cylinder", "energy_split_power_law", "energy_split_johnson_cook",
-            "norton_hoff_p265gh", "p265gh_johnson_cook_blend", "creep_norton_hoff_p265gh"} <= set(NAMES)
+            "norton_hoff_p265gh", "p265gh_johnson_cook_blend", "creep_norton_hoff_p265gh",
+            "p265gh_adiabatic_shear"} <= set(NAMES)
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -40,7 +41,28 @@ def test_example_checks_and_runs(name, tmp_path):
     if name == "creep_norton_hoff_p265gh":
         assert abs(metrics["final_stress_xx_Pa"] / 250e6 - 1.0) < 1e-9
         assert metrics["final_p"] > 1e-3
-    if summary["analysis"] == "material_point":
+    if name == "p265gh_adiabatic_shear":
+        _check_adiabatic_shear(tmp_path / name)
+    elif summary["analysis"] == "material_point":
         for key, value in metrics.items():
             if key.startswith("max_flow_stress_deviation"):
                 assert value < 0.015, key
+
+
+def _check_adiabatic_shear(run_dir):
+    """Through the 600 C band without failing; away from T0 = 873.15 K of the high JC domain the
+    stress is the law's (at T0 itself T*^0.36 drops 8 % within 0.9 K, which the one-step lag of
+    T_n in the dissipated part cannot follow in one step)."""
+    import numpy as np
+
+    from lmesim.materials import preset
+
+    h = np.genfromtxt(run_dir / "history.csv", delimiter=",", names=True, deletechars="")
+    for variant, beta, reached in (("dissipated", 1.0, 893.15), ("stored_10pct", 0.9, 853.15)):
+        law = preset("P265GH_johnson_cook", dissipated_fraction=beta).flow
+        T, p, rate = h[f"T_K:{variant}"], h[f"p:{variant}"], h[f"pdot_1_s:{variant}"]
+        assert T.max() > reached  # through the blend band (dissipated), into it (10 % stored)
+        assert np.abs(h[f"stress_xx_Pa:{variant}"]).max() < 1e3  # free normal stretches: no thermal stress
+        sel = (p > 0.01) & (np.abs(T - 873.15) > 2.0)
+        tau = h[f"mises_kirchhoff_Pa:{variant}"][sel] / h[f"thermal_dilatation:{variant}"][sel]
+        assert np.abs(tau / law.flow_stress(p[sel], rate[sel], T[sel]) - 1.0).max() < 0.015

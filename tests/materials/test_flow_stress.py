@@ -70,3 +70,20 @@ def test_johnson_cook_reads_the_thesis_table_in_standard_form():
     p, T = 0.3, 573.15 + 0.5 * 1200.0
     thesis = (330e6 + 280e6 * p ** (1 / 2.632)) * (1 - 0.5 ** (1 / 0.714))
     np.testing.assert_allclose(law.flow_stress(p, 0.05, T), thesis, rtol=1e-12)
+
+
+def test_johnson_cook_onset_quintic_joins_the_power_with_value_slope_and_curvature():
+    from lmesim.materials.flow_stress import JC_ONSET, JOHNSON_COOK, thermal_factors
+
+    for m in (0.36, 1.1, 1.4, 2.778):
+        par = np.zeros(16)
+        par[5], par[6], par[7], par[8] = 300.0, 1300.0, m, 1.0
+        T_join = 300.0 + JC_ONSET * 1000.0
+        below = np.array(thermal_factors(JOHNSON_COOK, par, T_join - 1e-9)[:3])
+        above = np.array(thermal_factors(JOHNSON_COOK, par, T_join + 1e-9)[:3])
+        np.testing.assert_allclose(below, above, rtol=1e-6)
+        at_T0 = thermal_factors(JOHNSON_COOK, par, 300.0 + 1e-12)
+        assert abs(at_T0[0] - 1.0) < 1e-12 and abs(at_T0[1]) < 1e-9 and abs(at_T0[2]) < 1e-3
+        # monotone softening across the window
+        h = [thermal_factors(JOHNSON_COOK, par, 300.0 + x)[0] for x in np.linspace(0.0, 2.0, 201)]
+        assert np.all(np.diff(h) <= 0.0)

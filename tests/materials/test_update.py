@@ -107,3 +107,13 @@ def test_parallel_and_serial_kernels_agree_and_state_lives_on_the_material_point
     np.testing.assert_array_equal(points["p"], many.p)
     np.testing.assert_array_equal(points["T_prev"], T)
     assert {"Fp", "p", "rho_eta", "free_energy", "F_prev", "T_prev", "dissipation"} <= set(points)
+
+
+def test_tangents_inside_the_c2_onset_window_of_johnson_cook(materials):
+    """0.9 K above T0 = 873.15 K of P265GH's high domain, where T*^0.36 is replaced by its C2 quintic."""
+    update = ConstitutiveUpdate(materials["P265GH_johnson_cook"])
+    store, F, _ = probe_state(update, "plastic", 873.4, np.random.default_rng(8))
+    T = np.array([873.3, 873.6, 873.9])
+    for errors in tangent_errors(update, store, F, T, DT, h_T=1e-4):
+        for block in ("P", "FF", "FT", "dWdT", "TT"):
+            assert errors[block] < 1e-6, f"{block}: {errors[block]:.2e}"

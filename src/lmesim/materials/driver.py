@@ -1,7 +1,9 @@
 """Homogeneous material-point driver: one point under a strain-rate or stress path.
 
 The deformation gradient is diagonal for the uniaxial paths (``F = diag(l1, l2, l3)``,
-lateral faces traction-free) and ``F = I + gamma e1 (x) e2`` for simple shear. The
+lateral faces traction-free) and ``F = diag(l1, l2, l3) + gamma l2_0 e1 (x) e2`` for simple
+shear, whose normal stretches are free so that the Cauchy normal stresses vanish (no
+constrained thermal expansion). The
 temperature is either imposed (a history) or adiabatic: then it is one more unknown,
 found from the stationarity ``dW_n/dT = 0`` of the incremental potential, i.e. the local
 entropy balance ``rho0 T_n (eta - eta_n) = dissipated energy`` with no conduction. The
@@ -113,15 +115,21 @@ def run_material_point(material: Material, loading: Loading, end_s: float, dt_s:
     return History(np.array(t_done), values, status, message)
 
 
-def _free_components(path: str) -> list[tuple[int, int]]:
-    return {"uniaxial_strain_rate": [(1, 1), (2, 2)], "uniaxial_stress": [(0, 0), (1, 1), (2, 2)],
-            "simple_shear": []}[path]
+def _controls(path: str, target: float) -> list[tuple[int, float]]:
+    """(free diagonal component i of F, Cauchy target for sigma_ii) of a path."""
+    if path == "uniaxial_strain_rate":
+        return [(1, 0.0), (2, 0.0)]
+    if path == "uniaxial_stress":
+        return [(0, target), (1, 0.0), (2, 0.0)]
+    return [(0, 0.0), (1, 0.0), (2, 0.0)]  # simple shear with free normal stretches
 
 
 def _solve_step(update, store, loading, F_prev, T_prev, strain_prev, t, dt, max_iterations, F0):
-    """One step: Newton on the free components of F (and T when adiabatic).
+    """One step: Newton on the free diagonal stretches (and T when adiabatic).
 
-    F0 is the stress-free initial state; strains are measured from it.
+    The free stretches make the Cauchy normal stresses reach their targets; the Jacobian
+    is the consistent one, from dP/dF, dP/dT and d2W/dT2. F0 is the stress-free initial
+    state; strains are measured from it.
     """
     path = loading.path
     F = F_prev.copy()
@@ -132,55 +140,49 @@ def _solve_step(update, store, loading, F_prev, T_prev, strain_prev, t, dt, max_
     elif path == "simple_shear":
         strain = strain_prev + loading.rate(t) * dt
         F[0, 1] = F0[1, 1] * strain
-    free = _free_components(path)
+    target = loading.stress(t) if path == "uniaxial_stress" else 0.0
+    controls = _controls(path, target)
     adiabatic = loading.temperature_mode == "adiabatic"
     T = T_prev if adiabatic else float(loading.temperature(t))
-    n = len(free) + (1 if adiabatic else 0)
-    target = loading.stress(t) if path == "uniaxial_stress" else 0.0
-    Tn = np.array([0.0])
-    res = None
-    for it in range(max_iterations + 1):
-        Tn[0] = T
-        res = update.evaluate(store, F[None], Tn, dt)
+    nm = len(controls)
+    n = nm + (1 if adiabatic else 0)
+    tol = 1e-12 * update.material.shear_modulus_Pa + 1e-10 * abs(target)
+    r = np.zeros(n)
+    for _it in range(max_iterations + 1):
+        res = update.evaluate(store, F[None], np.array([T]), dt)
         if res.status[0] != 0:
             raise DriverError(f"constitutive update failed (status {int(res.status[0])})")
-        if n == 0:
-            return F, T, strain, res
         if path == "uniaxial_stress":
             strain = float(np.log(F[0, 0] / (F0[0, 0] if F0 is not None else 1.0)))
-        r = np.zeros(n)
-        J = np.zeros((n, n))
-        P, A = res.P[0], res.A[0]
-        for a, (i, k) in enumerate(free):
-            r[a] = P[i, k]
-            for b, (j, l) in enumerate(free):
-                J[a, b] = A[i, k, j, l]
+        P, A, dPdT = res.P[0], res.A[0], res.dPdT[0]
+        detF = float(np.linalg.det(F))
+        Finv = np.linalg.inv(F)
+        sigma = P @ F.T / detF
+        Jac = np.zeros((n, n))
+        for a, (i, goal) in enumerate(controls):
+            r[a] = sigma[i, i] - goal
+            for b, (k, _) in enumerate(controls):
+                # d sigma_ii / dF_kk = (A_imkk F_im + P_ik delta_ik) / J - sigma_ii (F^-1)_kk
+                Jac[a, b] = (A[i, :, k, k] @ F[i, :] + (P[i, k] if i == k else 0.0)) / detF \
+                    - sigma[i, i] * Finv[k, k]
             if adiabatic:
-                J[a, n - 1] = res.dPdT[0][i, k]
-                J[n - 1, a] = res.dPdT[0][i, k]
-        if path == "uniaxial_stress":
-            # P_xx = sigma_xx l2 l3 for a diagonal F
-            r[0] -= target * F[1, 1] * F[2, 2]
-            J[0, 1] -= target * F[2, 2]
-            J[0, 2] -= target * F[1, 1]
+                Jac[a, n - 1] = dPdT[i, :] @ F[i, :] / detF
+                Jac[n - 1, a] = dPdT[i, i]
         if adiabatic:
             r[n - 1] = res.dWdT[0]
-            J[n - 1, n - 1] = res.d2WdT2[0]
-        # strain-level tolerance: 1e-12 of the shear modulus (stresses cancel at GPa levels)
-        mech_ok = np.all(np.abs(r[: len(free)]) <= 1e-12 * update.material.shear_modulus_Pa + 1e-10 * abs(target))
+            Jac[n - 1, n - 1] = res.d2WdT2[0]
+        mech_ok = np.all(np.abs(r[:nm]) <= tol)
         therm_ok = not adiabatic or abs(r[n - 1]) <= 1e-10 * max(abs(res.d2WdT2[0]) * T, 1.0)
-        if mech_ok and therm_ok and it > 0:
+        if mech_ok and therm_ok:
             return F, T, strain, res
         try:
-            delta = np.linalg.solve(J, -r)
+            delta = np.linalg.solve(Jac, -r)
         except np.linalg.LinAlgError:
             raise DriverError("singular Jacobian") from None
-        for a, (i, k) in enumerate(free):
-            F[i, k] += delta[a]
+        for a, (i, _) in enumerate(controls):
+            F[i, i] += delta[a]
         if adiabatic:
             T += delta[n - 1]
-        if mech_ok and therm_ok:
-            return F, T, strain, update.evaluate(store, F[None], np.array([T]), dt)
     raise DriverError(f"Newton did not converge in {max_iterations} iterations (residual {np.abs(r).max():.3e})")
 
 

@@ -26,7 +26,8 @@ Models (all stresses in Pa, temperatures in K, rates in 1/s):
     ``sigma_v = A exp(B/T) (pdot/pdot0)^m (1 + p/p0)^n``; purely dissipative, no elastic
     domain. ``1 + p/p0`` regularises the printed ``p/p0`` (zero stress at p = 0).
 ``johnson_cook`` (standard published form)
-    ``sigma_0 = (A + B p^n) (1 - T*^m)``, ``sigma_v = (A + B p^n) (1 - T*^m) C ln(pdot/pdot0)``
+    ``sigma_0 = (A + B p^n) (1 - T*^m)`` (T*^m made C2 at T0 below T* = 1e-3),
+    ``sigma_v = (A + B p^n) (1 - T*^m) C ln(pdot/pdot0)``
     for ``pdot > pdot0`` and 0 below: the rate factor ``1 + C ln`` is floored at 1, which
     keeps ``psi*_v`` convex and non-negative.
 ``zerilli_armstrong`` (eq. 2.80)
@@ -68,7 +69,9 @@ PARAMETERS: dict[str, tuple[tuple[str, str, float | None], ...]] = {
                ("reference_temperature_K", "K", 293.15)),
 }
 
-_TINY = 1e-300
+
+#: Johnson-Cook T* below which T*^m is replaced by a C2 quintic (docs/materials.md).
+JC_ONSET = 1e-3
 
 
 @nb.njit(cache=True, inline="always")
@@ -97,11 +100,24 @@ def thermal_factors(kind: int, par: np.ndarray, T: float) -> tuple:
             ts = (T - T0) / (Tm - T0)
             if ts >= 1.0:
                 h = 0.0
-            elif ts > 0.0:
+            elif ts > JC_ONSET:
                 tm = ts ** m
                 h = 1.0 - tm
                 h_T = -m * tm / ts / (Tm - T0)
                 h_TT = -m * (m - 1.0) * tm / (ts * ts) / (Tm - T0) ** 2
+            elif ts > 0.0:
+                # T*^m has an unbounded slope (m < 1) or curvature (m < 2) at T0: below
+                # T* = JC_ONSET it is replaced by the quintic a t^3 + b t^4 + c t^5 (t = T*/JC_ONSET)
+                # that meets it with value, slope and curvature, so h is C2 in T everywhere
+                k = m * (m - 1.0)
+                c = 0.5 * (k - 6.0 * m + 12.0)
+                b = 7.0 * m - 15.0 - k
+                a = 1.0 - b - c
+                t = ts / JC_ONSET
+                scale = JC_ONSET ** m
+                h = 1.0 - scale * t * t * t * (a + t * (b + t * c))
+                h_T = -scale * t * t * (3.0 * a + t * (4.0 * b + 5.0 * c * t)) / (JC_ONSET * (Tm - T0))
+                h_TT = -scale * t * (6.0 * a + t * (12.0 * b + 20.0 * c * t)) / (JC_ONSET * (Tm - T0)) ** 2
         return h, h_T, h_TT, 0.0, 0.0, 0.0
     if kind == ZERILLI_ARMSTRONG:
         return 1.0, 0.0, 0.0, 0.0, 0.0, 0.0
