@@ -135,3 +135,56 @@ def test_gmsh_mesh_runs(tmp_path):
                  binary=False)
     case = _write(tmp_path, PLATE.replace('shape = "rectangle"', 'shape = "mesh"\nfile = "plate.msh"'))
     assert main(["run", str(case), "--out", str(tmp_path / "o"), "--no-progress"]) == 0
+
+
+ELASTIC_MESH = """
+[case]
+name = "bar"
+analysis = "elastic_static"
+
+[geometry]
+shape = "mesh"
+file = "bar.msh"
+
+[material]
+preset = "P265GH_table_4_3"
+
+[[bc]]
+type = "displacement"
+region = "x_min"
+x_m = 0.0
+
+[[bc]]
+type = "displacement"
+region = "y_min"
+y_m = 0.0
+
+[[bc]]
+type = "traction"
+region = "x_max"
+x_Pa = 1.0e8
+
+[[probe]]
+name = "end"
+point = [0.3, 0.05]
+"""
+
+
+def test_elastic_run_from_a_gmsh_file_writes_displacement_columns(tmp_path):
+    """A mesh-file elastic run (the u columns once went missing) with a preset's elastic constants."""
+    from scipy.spatial import Delaunay
+
+    from lmesim.geometry.nodesets import rectangle_nodes
+
+    nodes = rectangle_nodes([0, 0], [0.3, 0.1], [12, 4], 0.2, 2)
+    pts = np.column_stack([nodes, np.zeros(len(nodes))])
+    meshio.write(tmp_path / "bar.msh", meshio.Mesh(pts, [("triangle", Delaunay(nodes).simplices)]),
+                 file_format="gmsh22", binary=False)
+    case = _write(tmp_path, ELASTIC_MESH)
+    assert main(["run", str(case), "--out", str(tmp_path / "o"), "--no-progress"]) == 0
+    header = (tmp_path / "o" / "history.csv").read_text().splitlines()[0].split(",")
+    assert {"u_x_m:end", "u_y_m:end"} <= set(header)
+    row = (tmp_path / "o" / "history.csv").read_text().splitlines()[1].split(",")
+    u_end = float(row[header.index("u_x_m:end")])
+    # plane strain bar with free lateral faces: u_x = (1 - nu^2) sigma L / E
+    np.testing.assert_allclose(u_end, (1 - 0.29**2) * 1e8 * 0.3 / 200e9, rtol=1e-8)

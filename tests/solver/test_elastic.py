@@ -79,3 +79,25 @@ def test_axisymmetric_reaction_is_the_full_ring_force():
     _, _, problem, u = _lame(6)
     f = problem.load(0.0)
     assert np.isclose(f[:, 0].sum(), 1e6 * 2 * np.pi * 0.1 * 0.05, rtol=1e-12)
+
+
+def test_3d_bar_under_uniaxial_traction_is_exact_on_a_perturbed_set():
+    """3D: a box pulled by a uniform traction on x_max, symmetry supports on the three
+    min faces. The exact field is linear, u = sigma/E (x, -nu y, -nu z), which the LME basis
+    reproduces and the corrected gradients integrate exactly, so the error is round-off."""
+    from lmesim.geometry.nodesets import grid_nodes
+
+    nodes = grid_nodes([0.0, 0.0, 0.0], [2.0, 1.0, 1.0], [4, 2, 2], 0.2, 7)
+    disc = Discretization.build(nodes, points_per_simplex=4)
+    bb = BodyBasis.build(disc, 1.8)
+    sigma = 1e5
+    fixed = [NodalValue(node_mask(disc, face), 0.0, i) for i, face in enumerate(("x_min", "y_min", "z_min"))]
+    problem = ElasticProblem(bb, E, NU, fixed, [Traction(boundary_point_mask(disc, "x_max"), [sigma, 0.0, 0.0])])
+    u = problem.solve()
+    exact = sigma / E * disc.nodes * np.array([1.0, -NU, -NU])
+    at_points = bb.sf.interpolate(u)
+    exact_points = sigma / E * disc.points.x * np.array([1.0, -NU, -NU])
+    assert np.abs(at_points - exact_points).max() < 1e-9 * np.abs(exact).max()
+    s = stress(displacement_gradient(bb, u), E, NU)
+    np.testing.assert_allclose(s[:, 0, 0], sigma, rtol=1e-8)
+    assert np.abs(s[:, 1:, 1:]).max() < 1e-8 * sigma
