@@ -82,3 +82,30 @@ def test_steady_linear_field_is_exact_on_irregular_nodes(gamma):
     temp = problem.steady()
     exact = 400.0 - 100.0 * disc.points.x[:, 0]
     assert np.abs(bb.sf.interpolate(temp) - exact).max() < 1e-9
+
+
+def test_lumped_capacity_removes_the_undershoot_and_stays_within_one_percent():
+    results = {}
+    for lumped in (False, True):
+        problem = _plate(30, 10)
+        problem = ThermalProblem(problem.bb, RHO, CAP, COND, problem.temperatures, lumped_capacity=lumped)
+        xs = np.array([0.05, 0.10, 0.20])
+        probes = problem.bb.probe_shape_functions(np.column_stack([xs, np.full(3, 0.05)]))
+        times = time_grid(1800.0, 10.0, 0.2, 1.1)
+        initial = np.full(problem.bb.disc.n_nodes, T0)
+        initial[problem.fixed] = T1
+        t_min, worst = np.inf, 0.0
+        for t, temp in problem.transient(initial, times):
+            t_min = min(t_min, problem.bb.sf.interpolate(temp).min())
+            exact = slab_step_temperature(xs, t, LENGTH, ALPHA, T0, T1)
+            worst = max(worst, np.abs(probes.interpolate(temp) - exact).max())
+        results[lumped] = (t_min, worst)
+    assert results[False][0] < T0 - 1.0  # the consistent matrix undershoots
+    assert results[True][0] > T0 - 1e-9  # the lumped one does not
+    assert results[True][1] < 0.01 * (T1 - T0)
+    # row-sum lumping keeps the total heat capacity; LME functions are positive, so every
+    # lumped capacity is positive
+    p_cons = _plate(30, 10)
+    p_lump = ThermalProblem(p_cons.bb, RHO, CAP, COND, p_cons.temperatures, lumped_capacity=True)
+    np.testing.assert_allclose(p_lump.m.sum(), p_cons.m.sum(), rtol=1e-12)
+    assert p_lump.m.nnz == p_cons.bb.disc.n_nodes and p_lump.m.diagonal().min() > 0

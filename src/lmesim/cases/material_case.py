@@ -133,6 +133,8 @@ def check_loading(case: Case, src: str) -> None:
         raise CaseError(f"{src}: [time] end_s / dt_s = {tcfg['end_s'] / tcfg['dt_s']:.3g} steps is more than 1e6")
     if tcfg["dt_initial_s"] is not None or tcfg["growth"] != 1.0:
         raise CaseError(f"{src}: [time] a material_point analysis uses constant steps (dt_s only)")
+    if tcfg["capacity_matrix"] != "consistent":
+        raise CaseError(f"{src}: [time] capacity_matrix applies to thermal analyses only")
 
 
 def run_point_case(case: Case, out: str | Path) -> dict[str, Any]:

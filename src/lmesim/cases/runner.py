@@ -171,7 +171,9 @@ def prepare(case: Case, build_basis: bool = True) -> Setup:
         temps = [o for o in bc_objects if isinstance(o, NodalValue)]
         fluxes = [o for o in bc_objects if isinstance(o, BoundaryFlux)]
         convs = [o for o in bc_objects if isinstance(o, Convection)]
-        setup.problem = ThermalProblem(bb, density, capacity, m["conductivity_W_mK"], temps, fluxes, convs)
+        lumped = case["time"].get("capacity_matrix") == "lumped"
+        setup.problem = ThermalProblem(bb, density, capacity, m["conductivity_W_mK"], temps, fluxes, convs,
+                                       lumped_capacity=lumped)
     else:
         disps = [o for o in bc_objects if isinstance(o, NodalValue)]
         tracts = [o for o in bc_objects if isinstance(o, Traction)]

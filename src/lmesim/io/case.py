@@ -114,6 +114,8 @@ TIME = {
     "end_s": Key(float, REQUIRED, "end time, s", positive),
     "dt_s": Key(float, REQUIRED, "(largest) time step, s", positive),
     "dt_initial_s": Key(float, None, "first time step, s (grows by 'growth' up to dt_s)", positive),
+    "capacity_matrix": Key(str, "consistent", "consistent | lumped (row-sum) capacity matrix, transient thermal",
+                           one_of("consistent", "lumped")),
     "growth": Key(float, 1.0, "time-step growth factor per step, >= 1",
                   lambda v: None if v >= 1.0 else "must be >= 1"),
 }

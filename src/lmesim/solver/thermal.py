@@ -10,6 +10,7 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 
 from lmesim.basis.body import BodyBasis
 from lmesim.mechanics.conduction import (
@@ -33,6 +34,10 @@ class ThermalProblem:
     density : kg/m^3; heat_capacity : J/(kg K); conductivity : W/(m K)
         (scalars or (m,) per material point)
     temperatures, fluxes, convections : boundary conditions
+    lumped_capacity : use the row-sum (lumped) capacity matrix instead of the consistent
+        one; LME shape functions are positive, so the lumped capacities are too. It damps
+        the undershoot the consistent matrix shows next to a suddenly imposed temperature,
+        at the price of a larger error in the first steps.
     """
 
     bb: BodyBasis
@@ -42,6 +47,7 @@ class ThermalProblem:
     temperatures: Sequence[NodalValue] = ()
     fluxes: Sequence[BoundaryFlux] = ()
     convections: Sequence[Convection] = ()
+    lumped_capacity: bool = False
     _systems: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
@@ -49,6 +55,8 @@ class ThermalProblem:
         self.k = conductivity_matrix(self.bb, self.pattern, np.asarray(self.conductivity, float))
         rho_c = np.asarray(self.density, float) * np.asarray(self.heat_capacity, float)
         self.m = capacity_matrix(self.bb, self.pattern, rho_c)
+        if self.lumped_capacity:
+            self.m = sp.diags(np.asarray(self.m.sum(axis=1)).ravel()).tocsr()
         g = self.bb.disc.boundary.qx.shape[0]
         h = np.zeros(g)
         for conv in self.convections:
