@@ -16,7 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from lmesim.basis.body import BodyBasis
-from lmesim.solver.assembly import SparsityPattern, assemble_scalar_form
+from lmesim.solver.assembly import SparsityPattern
 
 
 def conductivity_matrix(bb: BodyBasis, pattern: SparsityPattern,
@@ -26,9 +26,7 @@ def conductivity_matrix(bb: BodyBasis, pattern: SparsityPattern,
     d = sf.dim
     w = bb.disc.points.weight * np.broadcast_to(conductivity, (sf.n_points,))
     coef = w[:, None, None] * np.eye(d)[None, :, :]  # (m, d, d)
-    data = assemble_scalar_form(pattern.indptr, pattern.indices, sf.offsets, sf.indices,
-                                bb.test_grads, sf.grads, coef)
-    return pattern.matrix(data)
+    return pattern.scalar_form(sf, bb.test_grads, sf.grads, coef)
 
 
 def capacity_matrix(bb: BodyBasis, pattern: SparsityPattern,
@@ -37,9 +35,7 @@ def capacity_matrix(bb: BodyBasis, pattern: SparsityPattern,
     sf = bb.sf
     w = bb.disc.points.weight * np.broadcast_to(volumetric_heat_capacity, (sf.n_points,))
     vals = sf.values[:, None]
-    data = assemble_scalar_form(pattern.indptr, pattern.indices, sf.offsets, sf.indices,
-                                vals, vals, w[:, None, None])
-    return pattern.matrix(data)
+    return pattern.scalar_form(sf, vals, vals, np.ascontiguousarray(w[:, None, None]))
 
 
 def boundary_mass(bb: BodyBasis, coefficient: np.ndarray) -> sp.csr_matrix:

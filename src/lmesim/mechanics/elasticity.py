@@ -13,7 +13,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from lmesim.basis.body import BodyBasis
-from lmesim.solver.assembly import SparsityPattern, assemble_vector_form
+from lmesim.solver.assembly import SparsityPattern
 
 
 def lame_parameters(young: float, poisson: float) -> tuple[float, float]:
@@ -44,10 +44,7 @@ def stiffness_matrix(bb: BodyBasis, pattern: SparsityPattern, young: np.ndarray 
     else:
         tangent = np.stack([wi * isotropic_tensor(e, n) for wi, e, n in zip(w, young, poisson,
                                                                            strict=True)])
-    data = assemble_vector_form(pattern.indptr, pattern.indices, sf.offsets, sf.indices,
-                                bb.test_grads, sf.grads, bb.hoop, bb.hoop,
-                                np.ascontiguousarray(tangent))
-    return pattern.matrix(data)
+    return pattern.vector_form(sf, bb.test_grads, sf.grads, bb.hoop, bb.hoop, np.ascontiguousarray(tangent))
 
 
 def displacement_gradient(bb: BodyBasis, displacement: np.ndarray) -> np.ndarray:

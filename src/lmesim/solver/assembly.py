@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-from numba import njit
+from numba import njit, prange
 
 from lmesim.basis.lme import ShapeFunctions
 
@@ -37,10 +37,28 @@ class SparsityPattern:
         self.indices = node_graph.indices.astype(np.int64)
         self.ncomp = ncomp
         self.size = n * ncomp
+        # node -> (material point, entry) adjacency, for the race-free row-parallel kernels
+        order = np.argsort(sf.indices, kind="stable")
+        self.node_ptr = np.concatenate([[0], np.cumsum(np.bincount(sf.indices, minlength=n))]).astype(np.int64)
+        self.node_entries = order.astype(np.int64)
+        self.node_points = np.repeat(np.arange(sf.n_points, dtype=np.int64), np.diff(sf.offsets))[order]
 
     @property
     def nnz(self) -> int:
         return self.indices.size
+
+    def scalar_form(self, sf: ShapeFunctions, test_op: np.ndarray, trial_op: np.ndarray,
+                    coef: np.ndarray) -> sp.csr_matrix:
+        """Assemble ``sum_p test_op[a] . coef[p] trial_op[b]`` (row-parallel kernel)."""
+        return self.matrix(assemble_scalar_rows(self.indptr, self.indices, sf.offsets, sf.indices, self.node_ptr,
+                                                self.node_points, self.node_entries, test_op, trial_op, coef))
+
+    def vector_form(self, sf: ShapeFunctions, test_grad: np.ndarray, trial_grad: np.ndarray,
+                    test_hoop: np.ndarray, trial_hoop: np.ndarray, tangent: np.ndarray) -> sp.csr_matrix:
+        """Assemble the tangent of a displacement-gradient energy (row-parallel kernel)."""
+        return self.matrix(assemble_vector_rows(self.indptr, self.indices, sf.offsets, sf.indices, self.node_ptr,
+                                                self.node_points, self.node_entries, test_grad, trial_grad,
+                                                test_hoop, trial_hoop, tangent))
 
     def matrix(self, data: np.ndarray) -> sp.csr_matrix:
         """A CSR matrix with this pattern and the given ``data`` (nnz,)."""
@@ -63,38 +81,70 @@ def _position(indptr, indices, row, col):  # pragma: no cover - compiled
     return -1
 
 
+@njit(cache=True, inline="always")
+def _scalar_pair(test_op, trial_op, coef, p, ea, eb):  # pragma: no cover - compiled
+    s = 0.0
+    for k in range(test_op.shape[1]):
+        t = test_op[ea, k]
+        if t == 0.0:
+            continue
+        for l in range(test_op.shape[1]):
+            s += t * coef[p, k, l] * trial_op[eb, l]
+    return s
+
+
+@njit(cache=True, inline="always")
+def _vector_pair(test_grad, trial_grad, test_hoop, trial_hoop, tangent, p, ea, eb, i, j):  # pragma: no cover
+    d = test_grad.shape[1]
+    s = 0.0
+    for kk in range(d):
+        ga = test_grad[ea, kk]
+        for ll in range(d):
+            s += ga * tangent[p, i, kk, j, ll] * trial_grad[eb, ll]
+        if j == 0:
+            s += ga * tangent[p, i, kk, 2, 2] * trial_hoop[eb]
+    if i == 0:
+        for ll in range(d):
+            s += test_hoop[ea] * tangent[p, 2, 2, j, ll] * trial_grad[eb, ll]
+        if j == 0:
+            s += test_hoop[ea] * tangent[p, 2, 2, 2, 2] * trial_hoop[eb]
+    return s
+
+
 @njit(cache=True)
 def assemble_scalar_form(indptr, indices, offsets, nbr, test_op, trial_op, coef):  # pragma: no cover
-    """``K_ab = sum_p sum_kl test_op[a,k] coef[p,k,l] trial_op[b,l]`` into pattern data.
+    """``K_ab = sum_p sum_kl test_op[a,k] coef[p,k,l] trial_op[b,l]`` into pattern data (serial).
 
     test_op, trial_op: (nnz, q) per CSR entry (q = d for gradients, 1 for values);
     coef: (m, q, q) including the material-point weight. Returns data (pattern nnz,).
     """
     data = np.zeros(indices.shape[0])
-    m = offsets.shape[0] - 1
-    q = test_op.shape[1]
-    for p in range(m):
-        o0 = offsets[p]
-        o1 = offsets[p + 1]
-        for ea in range(o0, o1):
+    for p in range(offsets.shape[0] - 1):
+        for ea in range(offsets[p], offsets[p + 1]):
             row = nbr[ea]
-            for eb in range(o0, o1):
-                s = 0.0
-                for k in range(q):
-                    t = test_op[ea, k]
-                    if t == 0.0:
-                        continue
-                    for l in range(q):
-                        s += t * coef[p, k, l] * trial_op[eb, l]
-                pos = _position(indptr, indices, row, nbr[eb])
-                data[pos] += s
+            for eb in range(offsets[p], offsets[p + 1]):
+                data[_position(indptr, indices, row, nbr[eb])] += _scalar_pair(test_op, trial_op, coef, p, ea, eb)
+    return data
+
+
+@njit(cache=True, parallel=True)
+def assemble_scalar_rows(indptr, indices, offsets, nbr, node_ptr, node_points, node_entries, test_op, trial_op,
+                         coef):  # pragma: no cover - compiled
+    """:func:`assemble_scalar_form`, parallel over rows: each thread owns whole rows (no races)."""
+    data = np.zeros(indices.shape[0])
+    for a in prange(node_ptr.shape[0] - 1):
+        for t in range(node_ptr[a], node_ptr[a + 1]):
+            p = node_points[t]
+            ea = node_entries[t]
+            for eb in range(offsets[p], offsets[p + 1]):
+                data[_position(indptr, indices, a, nbr[eb])] += _scalar_pair(test_op, trial_op, coef, p, ea, eb)
     return data
 
 
 @njit(cache=True)
 def assemble_vector_form(indptr, indices, offsets, nbr, test_grad, trial_grad, test_hoop,
                          trial_hoop, tangent):  # pragma: no cover - compiled
-    """Tangent of a displacement-gradient energy into pattern data (ncomp = d).
+    """Tangent of a displacement-gradient energy into pattern data (ncomp = d), serial.
 
     ``K_(a i)(b j) = sum_p dF_mn/du_ai A_p[m,n,r,s] dF_rs/du_bj`` with
     ``dF_iK/du_ai = G_aK`` (i, K < d) and, axisymmetric, ``dF_22/du_a0 = N_a / r``.
@@ -103,30 +153,35 @@ def assemble_vector_form(indptr, indices, offsets, nbr, test_grad, trial_grad, t
     tangent: (m, 3, 3, 3, 3) weighted by the material-point weight.
     """
     data = np.zeros(indices.shape[0])
-    m = offsets.shape[0] - 1
     d = test_grad.shape[1]
-    for p in range(m):
-        o0 = offsets[p]
-        o1 = offsets[p + 1]
-        for ea in range(o0, o1):
+    for p in range(offsets.shape[0] - 1):
+        for ea in range(offsets[p], offsets[p + 1]):
             a = nbr[ea]
             for i in range(d):
-                row = a * d + i
-                for eb in range(o0, o1):
-                    b = nbr[eb]
+                for eb in range(offsets[p], offsets[p + 1]):
+                    # the d columns of node b are contiguous in the sorted (Kronecker) row
+                    pos = _position(indptr, indices, a * d + i, nbr[eb] * d)
                     for j in range(d):
-                        s = 0.0
-                        for kk in range(d):
-                            ga = test_grad[ea, kk]
-                            for ll in range(d):
-                                s += ga * tangent[p, i, kk, j, ll] * trial_grad[eb, ll]
-                            if j == 0:
-                                s += ga * tangent[p, i, kk, 2, 2] * trial_hoop[eb]
-                        if i == 0:
-                            for ll in range(d):
-                                s += test_hoop[ea] * tangent[p, 2, 2, j, ll] * trial_grad[eb, ll]
-                            if j == 0:
-                                s += test_hoop[ea] * tangent[p, 2, 2, 2, 2] * trial_hoop[eb]
-                        pos = _position(indptr, indices, row, b * d + j)
-                        data[pos] += s
+                        data[pos + j] += _vector_pair(test_grad, trial_grad, test_hoop, trial_hoop, tangent, p, ea,
+                                                      eb, i, j)
+    return data
+
+
+@njit(cache=True, parallel=True)
+def assemble_vector_rows(indptr, indices, offsets, nbr, node_ptr, node_points, node_entries, test_grad,
+                         trial_grad, test_hoop, trial_hoop, tangent):  # pragma: no cover - compiled
+    """:func:`assemble_vector_form`, parallel over nodes: each thread owns the d rows of its nodes."""
+    data = np.zeros(indices.shape[0])
+    d = test_grad.shape[1]
+    for a in prange(node_ptr.shape[0] - 1):
+        for t in range(node_ptr[a], node_ptr[a + 1]):
+            p = node_points[t]
+            ea = node_entries[t]
+            for i in range(d):
+                for eb in range(offsets[p], offsets[p + 1]):
+                    # the d columns of node b are contiguous in the sorted (Kronecker) row
+                    pos = _position(indptr, indices, a * d + i, nbr[eb] * d)
+                    for j in range(d):
+                        data[pos + j] += _vector_pair(test_grad, trial_grad, test_hoop, trial_hoop, tangent, p, ea,
+                                                      eb, i, j)
     return data
