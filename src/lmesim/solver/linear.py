@@ -34,7 +34,11 @@ class DirichletSystem:
         else:
             a_ff = matrix[self.free][:, self.free]
             try:
-                self._lu = spla.splu(a_ff.tocsc())
+                # our matrices are structurally symmetric: a symmetric minimum-degree ordering
+                # with diagonal pivots preferred (threshold 0.1) fills 30 % less than the
+                # default COLAMD and factorises 3-5x faster (docs/performance.md)
+                self._lu = spla.splu(a_ff.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1,
+                                     options={"SymmetricMode": True})
             except RuntimeError as exc:
                 raise SolverError(f"singular system ({exc}); is the body held against "
                                   "rigid motion / a fixed temperature?") from None
