@@ -66,3 +66,15 @@ def _check_adiabatic_shear(run_dir):
         sel = (p > 0.01) & (np.abs(T - 873.15) > 2.0)
         tau = h[f"mises_kirchhoff_Pa:{variant}"][sel] / h[f"thermal_dilatation:{variant}"][sel]
         assert np.abs(tau / law.flow_stress(p[sel], rate[sel], T[sel]) - 1.0).max() < 0.015
+
+
+def test_symmetric_correction_runs_from_a_case_file(tmp_path):
+    from lmesim.io.case import CaseError
+
+    path = dict((n, p) for n, p, _ in shipped_cases())["conduction_plate"]
+    overrides = {"time": {"end_s": 1800.0}, "basis": {"gradient_correction": "symmetric"}}
+    summary = run_case(path, tmp_path / "sym", overrides, progress=False)
+    assert summary["status"] == "completed" and summary["gradient_correction"] == "symmetric"
+    assert summary["metrics"]["max_probe_error_percent_of_rise"] < 1.0
+    with pytest.raises(CaseError, match="gradient_correction"):
+        check_case(path, {"basis": {"gradient_correction": "sym"}})

@@ -18,9 +18,9 @@ def _rate(h, err):
     return np.polyfit(np.log(h), np.log(err), 1)[0]
 
 
-def _cantilever_error(n, length=8.0, depth=2.0, load=1000.0):
+def _cantilever_error(n, length=8.0, depth=2.0, load=1000.0, correction=True):
     disc = Discretization.build(rectangle_nodes([0, -depth / 2], [length, depth], [4 * n, n]))
-    bb = BodyBasis.build(disc, 1.8)
+    bb = BodyBasis.build(disc, 1.8, correction=correction)
     clamp = node_mask(disc, "x_min")
 
     def exact(i):
@@ -46,10 +46,10 @@ def test_plane_strain_cantilever_converges_at_second_order():
     assert 1.8 < _rate(2.0 / sizes, errors) < 2.3
 
 
-def _lame(n, r_in=0.1, r_out=0.2, height=0.05, pressure=1e6):
+def _lame(n, r_in=0.1, r_out=0.2, height=0.05, pressure=1e6, correction=True):
     disc = Discretization.build(rz_section_nodes(r_in, r_out, 0.0, height, [2 * n, n]),
                                 kind="axisymmetric")
-    bb = BodyBasis.build(disc, 1.8)
+    bb = BodyBasis.build(disc, 1.8, correction=correction)
     problem = ElasticProblem(
         bb, E, NU,
         [NodalValue(node_mask(disc, "z_min"), 0.0, 1), NodalValue(node_mask(disc, "z_max"), 0.0, 1)],

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
 from lmesim.basis.boundary import boundary_shape_functions
-from lmesim.basis.correction import corrected_gradients
+from lmesim.basis.correction import corrected_gradients, symmetric_gradients
 from lmesim.basis.lme import (
     DEFAULT_NEWTON_TOL,
     DEFAULT_SUPPORT_TOL,
@@ -26,11 +27,14 @@ class BodyBasis:
     ----------
     disc : the discretisation
     basis : the LME basis over ``disc.nodes``
-    sf : values and plain (trial) gradients at the m material points
-    test_grads : (nnz, d) test gradients (corrected when ``correction``)
+    sf : values and trial gradients at the m material points (plain, or the symmetric
+        corrected gradients when ``correction == "symmetric"``)
+    test_grads : (nnz, d) test gradients (corrected when ``correction``; equal to
+        ``sf.grads`` without correction and in the symmetric variant)
     hoop : (nnz,) ``N_a / r`` at the material points (axisymmetric), else zeros
     boundary : values at the boundary quadrature points
-    correction : whether the gradient correction is applied
+    correction : False (none), True (test-side correction, Petrov-Galerkin) or
+        "symmetric" (one linearly consistent corrected gradient on both sides)
     """
 
     disc: Discretization
@@ -39,7 +43,7 @@ class BodyBasis:
     test_grads: np.ndarray
     hoop: np.ndarray
     boundary: ShapeFunctions
-    correction: bool
+    correction: bool | str
 
     @classmethod
     def build(
@@ -48,7 +52,7 @@ class BodyBasis:
         gamma: float = 1.8,
         support_tol: float = DEFAULT_SUPPORT_TOL,
         newton_tol: float = DEFAULT_NEWTON_TOL,
-        correction: bool = True,
+        correction: bool | str = True,
     ) -> BodyBasis:
         """Evaluate the basis at the material points (host vertices always neighbours)."""
         basis = LMEBasis(disc.nodes, gamma, support_tol, newton_tol)
@@ -62,7 +66,11 @@ class BodyBasis:
         if axisym and np.any(radius <= 0):
             raise BasisError("a material point lies on the axis r = 0")
         hoop = sf.values / radius[sf.row_of_entry()] if axisym else np.zeros(sf.values.size)
-        if correction:
+        if correction == "symmetric":
+            grads = symmetric_gradients(sf, disc.nodes, mp.x, mp.weight, boundary, bnd.qweight, normals, radius)
+            sf = dataclasses.replace(sf, grads=np.ascontiguousarray(grads), _cache={})
+            test = sf.grads
+        elif correction:
             test = corrected_gradients(sf, mp.weight, boundary, bnd.qweight, normals, radius)
         else:
             test = sf.grads

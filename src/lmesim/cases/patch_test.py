@@ -31,7 +31,7 @@ def patch_node_set(irregular: bool, divisions: int = 3, seed: int = 3) -> np.nda
 
 
 def patch_test_error(nodes: np.ndarray, gamma: float, points_per_simplex: int,
-                     correction: bool) -> float:
+                     correction: bool | str) -> float:
     """Relative L2 error of F at the material points for the affine patch test."""
     disc = Discretization.build(nodes, points_per_simplex=points_per_simplex)
     bb = BodyBasis.build(disc, gamma, correction=correction)

@@ -64,16 +64,17 @@ def figure_shapes_1d(path: Path) -> None:
 
 
 def patch_table() -> list[str]:
-    rows = ["| node set | gamma | mpts/simplex | thesis Table 4.1 | lmesim, no correction | lmesim, corrected |",
-            "|---|---|---|---|---|---|"]
+    rows = ["| node set | gamma | mpts/simplex | thesis Table 4.1 | lmesim, no correction | lmesim, corrected "
+            "(test side) | lmesim, symmetric correction |", "|---|---|---|---|---|---|---|"]
     for label, irregular in (("regular", False), ("irregular", True)):
         for gamma in (9.44, 8.02, 1.8, 0.8):
             for mp in (1, 3):
                 thesis = THESIS_TABLE_41.get((label, gamma), {}).get(mp)
                 plain = patch_test_error(patch_node_set(irregular), gamma, mp, False)
                 fixed = patch_test_error(patch_node_set(irregular), gamma, mp, True)
+                sym = patch_test_error(patch_node_set(irregular), gamma, mp, "symmetric")
                 rows.append(f"| {label} | {gamma} | {mp} | {f'{thesis:.2e}' if thesis else '—'} | "
-                            f"{plain:.2e} | {fixed:.2e} |")
+                            f"{plain:.2e} | {fixed:.2e} | {sym:.2e} |")
     return rows
 
 
@@ -312,8 +313,10 @@ which makes a few very skinny Delaunay triangles whose small h (sqrt of the
 area) gives near-linear, strongly quadrature-sensitive functions; the thesis's
 figure 4.1 set looks milder. With 1 point per triangle the two agree (4e-2 vs 7e-2). With the gradient
 correction (`docs/basis.md`) every configuration is at round-off (< 1e-10
-required; measured 1e-16 to 1e-14). The shipped example `examples/patch_test.toml`
-(irregular, gamma 8.02, 3 points) gives {patch_example:.2e}.
+required; measured 1e-16 to 1e-14), and so it is with the symmetric variant
+(`gradient_correction = "symmetric"`: one linearly consistent corrected gradient on both
+sides, so the stiffness is symmetric, as the variational solver will need). The shipped
+example `examples/patch_test.toml` (irregular, gamma 8.02, 3 points) gives {patch_example:.2e}.
 
 ## Conduction plate (section 4.4, formulation notes §4)
 

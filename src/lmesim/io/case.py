@@ -58,7 +58,10 @@ BASIS = {
     "support_tol": Key(float, 1e-10, "support truncation TOL: neighbours within h sqrt(-ln TOL/gamma)",
                        in_range(0.0, 1.0)),
     "newton_tol": Key(float, 1e-14, "tolerance on the dimensionless LME residual |r|", positive),
-    "gradient_correction": Key(bool, True, "variationally consistent test-gradient correction"),
+    "gradient_correction": Key((bool, str), True, "true (test-side, Petrov-Galerkin) | false | \"symmetric\" "
+                               "(one corrected gradient on both sides: symmetric stiffness)",
+                               lambda v: None if isinstance(v, bool) or v == "symmetric"
+                               else 'must be true, false or "symmetric"'),
 }
 
 MATERIAL = {
