@@ -26,6 +26,7 @@ validate: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_basis.py
 	$(BIN)/python benchmarks/bench_assembly.py
+	$(BIN)/python benchmarks/bench_corrections.py
 	NUMBA_NUM_THREADS=1 $(BIN)/python benchmarks/bench_materials.py
 	$(BIN)/python benchmarks/bench_materials.py
 
