@@ -1,6 +1,7 @@
 """Linear elasticity against analytic solutions: plane strain and axisymmetric."""
 
 import numpy as np
+import pytest
 
 from lmesim.basis.body import BodyBasis
 from lmesim.cases.analytic import cantilever_timoshenko, lame_cylinder
@@ -81,7 +82,8 @@ def test_axisymmetric_reaction_is_the_full_ring_force():
     assert np.isclose(f[:, 0].sum(), 1e6 * 2 * np.pi * 0.1 * 0.05, rtol=1e-12)
 
 
-def test_3d_bar_under_uniaxial_traction_is_exact_on_a_perturbed_set():
+@pytest.mark.parametrize("correction", [True, "symmetric"])
+def test_3d_bar_under_uniaxial_traction_is_exact_on_a_perturbed_set(correction):
     """3D: a box pulled by a uniform traction on x_max, symmetry supports on the three
     min faces. The exact field is linear, u = sigma/E (x, -nu y, -nu z), which the LME basis
     reproduces and the corrected gradients integrate exactly, so the error is round-off."""
@@ -89,7 +91,7 @@ def test_3d_bar_under_uniaxial_traction_is_exact_on_a_perturbed_set():
 
     nodes = grid_nodes([0.0, 0.0, 0.0], [2.0, 1.0, 1.0], [4, 2, 2], 0.2, 7)
     disc = Discretization.build(nodes, points_per_simplex=4)
-    bb = BodyBasis.build(disc, 1.8)
+    bb = BodyBasis.build(disc, 1.8, correction=correction)
     sigma = 1e5
     fixed = [NodalValue(node_mask(disc, face), 0.0, i) for i, face in enumerate(("x_min", "y_min", "z_min"))]
     problem = ElasticProblem(bb, E, NU, fixed, [Traction(boundary_point_mask(disc, "x_max"), [sigma, 0.0, 0.0])])
