@@ -4,21 +4,19 @@ import numpy as np
 import pytest
 
 from lmesim.materials import FlowStress, preset
+from lmesim.materials.checks import probe_temperature
 
 from .conftest import model_materials
 
 LAWS = {name: mat.flow for name, mat in model_materials().items()}
 
 
-def _temperature(name):
-    return 882.0 if name.startswith("P265GH") else 450.0
-
 
 @pytest.mark.parametrize("name", list(LAWS))
 def test_energies_integrate_the_flow_stress(name):
     """d(W^p + D)/dp + d psi_v/d pdot = sigma_y: the split adds up to the law (eqs 2.72-2.82)."""
     law = LAWS[name]
-    T = _temperature(name)
+    T = probe_temperature(name)
     for p, pdot in ((0.05, 0.3), (0.3, 20.0), (1.0, 2e3)):
         W = law.stored_energy(p, T)
         psi = law.dissipation_potential(pdot, p, T)

@@ -7,7 +7,7 @@ import pytest
 
 from lmesim.geometry.material_points import FieldStore
 from lmesim.materials import ConstitutiveUpdate
-from lmesim.materials.checks import probe_state, tangent_errors
+from lmesim.materials.checks import probe_state, probe_temperature, tangent_errors
 
 from .conftest import model_materials, random_rotation
 
@@ -15,18 +15,13 @@ MODELS = list(model_materials())
 DT = 1e-3
 
 
-def _temperature(name):
-    # inside the 600 C band (853-893 K), a few K above the high domain's T0 = 873.15 K, where
-    # T*^m (m = 0.36) has unbounded curvature: central differences need T - T0 >> 1e-3 K
-    return 882.0 if name.startswith("P265GH") else 450.0
-
 
 @pytest.mark.parametrize("kind", ["elastic", "plastic"])
 @pytest.mark.parametrize("name", MODELS)
 def test_second_derivatives_match_finite_differences(materials, name, kind):
     update = ConstitutiveUpdate(materials[name])
     rng = np.random.default_rng(zlib.crc32(f"{name}:{kind}".encode()))
-    store, F, T = probe_state(update, kind, _temperature(name), rng)
+    store, F, T = probe_state(update, kind, probe_temperature(name), rng)
     res = update.evaluate(store, F, T, DT)
     assert np.all(res.status == 0)
     if kind == "plastic":
@@ -42,7 +37,7 @@ def test_second_derivatives_match_finite_differences(materials, name, kind):
 def test_superposed_rotation_changes_nothing_it_should_not(materials, name):
     update = ConstitutiveUpdate(materials[name])
     rng = np.random.default_rng(7)
-    store, F, T = probe_state(update, "plastic", _temperature(name), rng)
+    store, F, T = probe_state(update, "plastic", probe_temperature(name), rng)
     R = random_rotation(rng)
     a = update.evaluate(store, F, T, DT)
     b = update.evaluate(store, np.einsum("ij,mjk->mik", R, F), T, DT)
@@ -58,7 +53,7 @@ def test_superposed_rotation_changes_nothing_it_should_not(materials, name):
 def test_no_plastic_flow_or_dissipation_inside_the_elastic_domain(materials, name):
     update = ConstitutiveUpdate(materials[name])
     rng = np.random.default_rng(3)
-    store, F, T = probe_state(update, "elastic", _temperature(name), rng)
+    store, F, T = probe_state(update, "elastic", probe_temperature(name), rng)
     res = update.evaluate(store, F, T, DT)
     assert np.all(res.dp == 0.0)
     assert np.all(res.step_dissipation == 0.0)

@@ -18,35 +18,23 @@ from scipy.integrate import solve_ivp  # noqa: E402
 from lmesim.cases.registry import examples_dir  # noqa: E402
 from lmesim.cases.runner import run_case  # noqa: E402
 from lmesim.materials import FlowStress, Material, preset, single_law  # noqa: E402
-from lmesim.materials.checks import probe_state, tangent_errors  # noqa: E402
+from lmesim.materials.checks import (  # noqa: E402
+    REFERENCE_STEEL,
+    probe_state,
+    probe_temperature,
+    reference_materials,
+    tangent_errors,
+)
 from lmesim.materials.driver import Loading, run_material_point  # noqa: E402
 from lmesim.materials.state import ConstitutiveUpdate  # noqa: E402
 
-STEEL = dict(density_kg_m3=7850.0, young_Pa=200e9, poisson=0.29, heat_capacity_J_kgK=470.0,
-             conductivity_W_mK=52.0, expansion_1_K=1.2e-5, modulus_temperature_coefficient_1_K=3e-4)
+STEEL = REFERENCE_STEEL
 NO_EXPANSION = {**STEEL, "expansion_1_K": 0.0, "modulus_temperature_coefficient_1_K": 0.0}
 
 
 def _models() -> dict[str, Material]:
-    laws = {
-        "power_law": single_law("power_law", 0.7, sigma1_Pa=250e6, b=50.0, n=4.0, sigma_sat_Pa=150e6, d=20.0,
-                                sigma_v_Pa=60e6, m=5.0, omega1_1_K=1e-3, omega_sat_1_K=8e-4, omega_v_1_K=5e-4),
-        "norton_hoff": single_law("norton_hoff", 1.0, A_Pa=401e6, B_K=242.0, m=0.12, n=0.10,
-                                  reference_strain_rate_1_s=0.001, p0=0.0002),
-        "johnson_cook": single_law("johnson_cook", 0.7, A_Pa=330e6, B_Pa=280e6, n=0.38, C=0.05,
-                                   reference_strain_rate_1_s=0.05, melting_temperature_K=1773.15, m=1.4),
-        "zerilli_armstrong": single_law("zerilli_armstrong", 0.7, A_Pa=100e6, B_Pa=300e6, n=0.5, C1_Pa=500e6,
-                                        C2_Pa=200e6, C3_1_K=2e-3, C4_1_K=1e-4),
-        "linear": single_law("linear", 0.7, yield_stress_Pa=400e6, hardening_modulus_Pa=1e9, omega_1_K=5e-4),
-    }
-    out = {name: Material(name, flow=law, **STEEL) for name, law in laws.items()}
-    out["P265GH_johnson_cook (in the 600 C band)"] = preset("P265GH_johnson_cook", dissipated_fraction=0.6)
-    out["P265GH_norton_hoff (in the 600 C band)"] = preset("P265GH_norton_hoff")
-    return out
-
-
-def _temperature(name: str) -> float:
-    return 882.0 if name.startswith("P265GH") else 450.0
+    out = reference_materials()
+    return {f"{k} (in the 600 C band)" if k.startswith("P265GH") else k: v for k, v in out.items()}
 
 
 def tangent_table() -> list[str]:
@@ -55,7 +43,7 @@ def tangent_table() -> list[str]:
         update = ConstitutiveUpdate(mat)
         for kind in ("elastic", "plastic"):
             rng = np.random.default_rng(11)
-            store, F, T = probe_state(update, kind, _temperature(name), rng, m=4)
+            store, F, T = probe_state(update, kind, probe_temperature(name), rng, m=4)
             errs = tangent_errors(update, store, F, T, 1e-3)
             worst = {k: max(e[k] for e in errs) for k in errs[0]}
             rows.append(f"| {name} | {kind} | " + " | ".join(f"{worst[k]:.1e}" for k in
@@ -67,7 +55,7 @@ def flow_curve_table() -> list[str]:
     rows = ["| model | T [K] | plastic steps (p > 0.02) | max abs(tau_Mises / (J_th sigma_y) - 1) | "
             "max abs(sigma_Cauchy / sigma_y - 1) |", "|---|---|---|---|---|"]
     for name, mat in _models().items():
-        T0 = _temperature(name)
+        T0 = probe_temperature(name)
         hist = run_material_point(mat, Loading("uniaxial_strain_rate", "imposed", lambda t, T0=T0: T0,
                                                rate=lambda t: 0.5), 0.6, 1e-3)
         sel = hist["p"] > 0.02

@@ -201,9 +201,9 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
             un = u + du
             u = un if u_lo < un < u_hi else 0.5 * (u_lo + u_hi)
         dp = math.exp(u)
-        if not converged:
+        if not converged:  # converged exits leave the terms evaluated at dp already
             status = NOT_CONVERGED
-        f, fd, Wp, D, V, q = _plastic_terms(dp, r, s, mu, T, T_n, dt, p_n, kinds, params, frozen)
+            f, fd, Wp, D, V, q = _plastic_terms(dp, r, s, mu, T, T_n, dt, p_n, kinds, params, frozen)
     D_n = law_terms(kinds, params, frozen, p_n, 0.0)[1][0]
 
     # --- reduced energy in (r, theta, T) and its derivatives

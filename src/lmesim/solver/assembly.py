@@ -111,6 +111,28 @@ def _vector_pair(test_grad, trial_grad, test_hoop, trial_hoop, tangent, p, ea, e
     return s
 
 
+@njit(cache=True, inline="always")
+def _scalar_row(data, indptr, indices, offsets, nbr, test_op, trial_op, coef, p, ea):  # pragma: no cover
+    """Add point p's contributions to the row of node nbr[ea]."""
+    row = nbr[ea]
+    for eb in range(offsets[p], offsets[p + 1]):
+        data[_position(indptr, indices, row, nbr[eb])] += _scalar_pair(test_op, trial_op, coef, p, ea, eb)
+
+
+@njit(cache=True, inline="always")
+def _vector_rows(data, indptr, indices, offsets, nbr, test_grad, trial_grad, test_hoop, trial_hoop, tangent, p,
+                 ea):  # pragma: no cover - compiled
+    """Add point p's contributions to the d rows of node nbr[ea]."""
+    d = test_grad.shape[1]
+    a = nbr[ea]
+    for i in range(d):
+        for eb in range(offsets[p], offsets[p + 1]):
+            # the d columns of node b are contiguous in the sorted (Kronecker) row
+            pos = _position(indptr, indices, a * d + i, nbr[eb] * d)
+            for j in range(d):
+                data[pos + j] += _vector_pair(test_grad, trial_grad, test_hoop, trial_hoop, tangent, p, ea, eb, i, j)
+
+
 @njit(cache=True)
 def assemble_scalar_form(indptr, indices, offsets, nbr, test_op, trial_op, coef):  # pragma: no cover
     """``K_ab = sum_p sum_kl test_op[a,k] coef[p,k,l] trial_op[b,l]`` into pattern data (serial).
@@ -121,9 +143,7 @@ def assemble_scalar_form(indptr, indices, offsets, nbr, test_op, trial_op, coef)
     data = np.zeros(indices.shape[0])
     for p in range(offsets.shape[0] - 1):
         for ea in range(offsets[p], offsets[p + 1]):
-            row = nbr[ea]
-            for eb in range(offsets[p], offsets[p + 1]):
-                data[_position(indptr, indices, row, nbr[eb])] += _scalar_pair(test_op, trial_op, coef, p, ea, eb)
+            _scalar_row(data, indptr, indices, offsets, nbr, test_op, trial_op, coef, p, ea)
     return data
 
 
@@ -134,10 +154,8 @@ def assemble_scalar_rows(indptr, indices, offsets, nbr, node_ptr, node_points, n
     data = np.zeros(indices.shape[0])
     for a in prange(node_ptr.shape[0] - 1):
         for t in range(node_ptr[a], node_ptr[a + 1]):
-            p = node_points[t]
-            ea = node_entries[t]
-            for eb in range(offsets[p], offsets[p + 1]):
-                data[_position(indptr, indices, a, nbr[eb])] += _scalar_pair(test_op, trial_op, coef, p, ea, eb)
+            _scalar_row(data, indptr, indices, offsets, nbr, test_op, trial_op, coef, node_points[t],
+                        node_entries[t])
     return data
 
 
@@ -153,17 +171,10 @@ def assemble_vector_form(indptr, indices, offsets, nbr, test_grad, trial_grad, t
     tangent: (m, 3, 3, 3, 3) weighted by the material-point weight.
     """
     data = np.zeros(indices.shape[0])
-    d = test_grad.shape[1]
     for p in range(offsets.shape[0] - 1):
         for ea in range(offsets[p], offsets[p + 1]):
-            a = nbr[ea]
-            for i in range(d):
-                for eb in range(offsets[p], offsets[p + 1]):
-                    # the d columns of node b are contiguous in the sorted (Kronecker) row
-                    pos = _position(indptr, indices, a * d + i, nbr[eb] * d)
-                    for j in range(d):
-                        data[pos + j] += _vector_pair(test_grad, trial_grad, test_hoop, trial_hoop, tangent, p, ea,
-                                                      eb, i, j)
+            _vector_rows(data, indptr, indices, offsets, nbr, test_grad, trial_grad, test_hoop, trial_hoop, tangent,
+                         p, ea)
     return data
 
 
@@ -172,16 +183,8 @@ def assemble_vector_rows(indptr, indices, offsets, nbr, node_ptr, node_points, n
                          trial_grad, test_hoop, trial_hoop, tangent):  # pragma: no cover - compiled
     """:func:`assemble_vector_form`, parallel over nodes: each thread owns the d rows of its nodes."""
     data = np.zeros(indices.shape[0])
-    d = test_grad.shape[1]
     for a in prange(node_ptr.shape[0] - 1):
         for t in range(node_ptr[a], node_ptr[a + 1]):
-            p = node_points[t]
-            ea = node_entries[t]
-            for i in range(d):
-                for eb in range(offsets[p], offsets[p + 1]):
-                    # the d columns of node b are contiguous in the sorted (Kronecker) row
-                    pos = _position(indptr, indices, a * d + i, nbr[eb] * d)
-                    for j in range(d):
-                        data[pos + j] += _vector_pair(test_grad, trial_grad, test_hoop, trial_hoop, tangent, p, ea,
-                                                      eb, i, j)
+            _vector_rows(data, indptr, indices, offsets, nbr, test_grad, trial_grad, test_hoop, trial_hoop, tangent,
+                         node_points[t], node_entries[t])
     return data
