@@ -21,7 +21,7 @@ test: $(STAMP)
 	$(BIN)/python -m pytest
 
 validate: $(STAMP)
-	$(BIN)/python -m lmesim.cases.validate --out runs/validate --report docs/validation.md
+	$(BIN)/python -m lmesim.app.validate --out runs/validate --report docs/validation.md
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_basis.py

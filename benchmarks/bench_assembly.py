@@ -10,13 +10,13 @@ import time
 
 import numpy as np
 
+from lmesim.assembly.pattern import SparsityPattern
 from lmesim.basis.body import BodyBasis
 from lmesim.geometry.discretization import Discretization
 from lmesim.geometry.nodesets import rectangle_nodes
-from lmesim.mechanics.conduction import conductivity_matrix
-from lmesim.mechanics.elasticity import stiffness_matrix
-from lmesim.solver.assembly import SparsityPattern
-from lmesim.solver.linear import DirichletSystem
+from lmesim.physics.conduction import conductivity_matrix
+from lmesim.physics.elasticity import stiffness_matrix
+from lmesim.solvers.linear import DirichletSystem
 
 
 def bench(target_points: int) -> dict:

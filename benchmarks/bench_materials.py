@@ -16,7 +16,7 @@ import numba
 import numpy as np
 from scipy.linalg import expm
 
-from lmesim.geometry.material_points import FieldStore
+from lmesim.core.fields import FieldStore
 from lmesim.materials import Material, preset, single_law
 from lmesim.materials.state import ConstitutiveUpdate
 

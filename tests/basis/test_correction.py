@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
+from lmesim.app.patch_test import patch_node_set, patch_test_error
 from lmesim.basis.body import BodyBasis
 from lmesim.basis.correction import integration_defect
-from lmesim.cases.patch_test import patch_node_set, patch_test_error
 from lmesim.geometry.discretization import Discretization
 from lmesim.geometry.nodesets import rectangle_nodes
 
@@ -50,8 +50,8 @@ def test_symmetric_correction_passes_the_patch_test(irregular, gamma, points):
 
 
 def test_symmetric_gradients_are_linearly_consistent_and_divergence_consistent():
-    from lmesim.mechanics.elasticity import stiffness_matrix
-    from lmesim.solver.assembly import SparsityPattern
+    from lmesim.assembly.pattern import SparsityPattern
+    from lmesim.physics.elasticity import stiffness_matrix
 
     disc = Discretization.build(rectangle_nodes([0, 0], [1.0, 0.6], [7, 5], 0.3, 4), points_per_simplex=3)
     bb = BodyBasis.build(disc, 1.8, correction="symmetric")
@@ -75,7 +75,7 @@ def test_symmetric_gradients_are_linearly_consistent_and_divergence_consistent()
 
 
 def test_symmetric_correction_keeps_second_order_convergence():
-    from tests.solver.test_elastic import _cantilever_error, _lame, _rate
+    from tests.solvers.test_elastic import _cantilever_error, _lame, _rate
 
     sizes = np.array([4, 8, 16])
     cantilever = [_cantilever_error(n, correction="symmetric") for n in sizes]

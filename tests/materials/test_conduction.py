@@ -44,7 +44,7 @@ def test_flux_is_objective_and_identity_at_rest():
 
 
 def test_the_update_returns_the_conduction_term_of_the_pointwise_potential():
-    from lmesim.geometry.material_points import FieldStore
+    from lmesim.core.fields import FieldStore
     from lmesim.materials import ConstitutiveUpdate, preset
 
     mat = preset("P265GH_johnson_cook")

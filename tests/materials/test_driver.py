@@ -141,7 +141,7 @@ def test_simple_shear_is_isochoric_and_yields_at_the_shear_flow_stress():
 
 
 def test_imposed_temperature_history_softens_the_flow_stress_on_the_way():
-    from lmesim.solver.conditions import TimeFunction
+    from lmesim.physics.conditions import TimeFunction
 
     law = single_law("linear", 1.0, yield_stress_Pa=300e6, hardening_modulus_Pa=500e6, omega_1_K=1e-3)
     mat = Material("lin", flow=law, **NO_EXPANSION)

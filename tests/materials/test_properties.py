@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lmesim.geometry.material_points import FieldStore
+from lmesim.core.fields import FieldStore
 from lmesim.materials import ConstitutiveUpdate
 
 from .conftest import model_materials

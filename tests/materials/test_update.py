@@ -5,7 +5,7 @@ import zlib
 import numpy as np
 import pytest
 
-from lmesim.geometry.material_points import FieldStore
+from lmesim.core.fields import FieldStore
 from lmesim.materials import ConstitutiveUpdate
 from lmesim.materials.checks import probe_state, probe_temperature, tangent_errors
 

@@ -27,8 +27,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numba import njit
 
+from lmesim.assembly.pattern import _position
 from lmesim.basis.lme import ShapeFunctions
-from lmesim.solver.assembly import _position
 
 
 def integration_defect(
@@ -176,7 +176,7 @@ def symmetric_gradients(
     nodes : (n, d) node positions; points : (m, d) material points; the rest as in
     :func:`integration_defect`.
     """
-    from lmesim.solver.assembly import SparsityPattern
+    from lmesim.assembly.pattern import SparsityPattern
 
     pattern = SparsityPattern(sf, 1)
     defect = integration_defect(sf, sf.grads, weight, boundary, boundary_weight, boundary_normal, hoop_radius)

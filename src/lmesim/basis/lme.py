@@ -19,6 +19,7 @@ from lmesim.basis.kernels import (
     lme_evaluate,
 )
 from lmesim.basis.neighbours import find_neighbours, support_radius
+from lmesim.core.errors import InputError
 
 #: Default truncation tolerance of the support radius (formulation notes §1).
 DEFAULT_SUPPORT_TOL = 1e-10
@@ -26,7 +27,7 @@ DEFAULT_SUPPORT_TOL = 1e-10
 DEFAULT_NEWTON_TOL = 1e-14
 
 
-class BasisError(ValueError):
+class BasisError(InputError):
     """The LME basis cannot be evaluated at a point; the message names it."""
 
 

@@ -21,6 +21,7 @@ from typing import Literal
 import numpy as np
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
+from lmesim.core.errors import InputError
 from lmesim.geometry.material_points import MaterialPoints
 from lmesim.geometry.quadrature import characteristic_length, simplex_measures, simplex_rule
 
@@ -33,7 +34,7 @@ _FACE_OF_SIMPLEX = {
 }
 
 
-class GeometryError(ValueError):
+class GeometryError(InputError):
     """Invalid node set or simplices; the message names the offending item."""
 
 

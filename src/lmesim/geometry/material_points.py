@@ -8,49 +8,11 @@ changes the layout of the others, so later solvers attach their state here.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
 import numpy as np
 
+from lmesim.core.fields import FieldStore
 
-class FieldStore:
-    """Struct-of-arrays store: named numpy arrays sharing their first axis.
-
-    Parameters
-    ----------
-    count : number of rows (material points)
-    """
-
-    def __init__(self, count: int):
-        self._fields: dict[str, np.ndarray] = {}
-        self._count = int(count)
-
-    @property
-    def count(self) -> int:
-        """Number of rows (material points)."""
-        return self._count
-
-    def add(self, name: str, values: np.ndarray) -> np.ndarray:
-        """Attach (or replace) the field ``name``; its first axis must be ``count``."""
-        values = np.asarray(values)
-        if values.ndim == 0 or values.shape[0] != self.count:
-            raise ValueError(
-                f"field {name!r} has shape {values.shape}, expected {self.count} rows (material points)"
-            )
-        self._fields[name] = values
-        return values
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        try:
-            return self._fields[name]
-        except KeyError:
-            raise KeyError(f"no material-point field {name!r} (have {sorted(self._fields)})") from None
-
-    def __contains__(self, name: str) -> bool:
-        return name in self._fields
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._fields)
+__all__ = ["FieldStore", "MaterialPoints"]
 
 
 class MaterialPoints(FieldStore):

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from lmesim.io.schema import (
+from lmesim.core.schema import (
     REQUIRED,
     CaseError,
     Key,
@@ -22,7 +22,7 @@ from lmesim.io.schema import (
     positive,
     validate_table,
 )
-from lmesim.solver.conditions import TimeFunction
+from lmesim.physics.conditions import TimeFunction
 
 ANALYSES = ("thermal_steady", "thermal_transient", "elastic_static", "material_point")
 SHAPES = ("segment", "rectangle", "box", "rz_section", "mesh")
@@ -305,7 +305,7 @@ def _check_material(case: Case, src: str) -> None:
             if mat[key] is None:
                 mat[key] = getattr(base, key)
     if case.analysis == "material_point":
-        from lmesim.cases.material_case import build_material
+        from lmesim.analyses.material_point import build_material
 
         build_material(case, src)  # raises CaseError naming the key
         return
@@ -327,7 +327,7 @@ def _check_analysis(case: Case, src: str) -> None:
                             "(use [loading] and [[variant]])")
         if case["reference"]:
             raise CaseError(f"{src}: [reference] does not apply to a material_point analysis")
-        from lmesim.cases.material_case import check_loading
+        from lmesim.analyses.material_point import check_loading
 
         check_loading(case, src)
         return

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from lmesim.geometry.material_points import FieldStore
+from lmesim.core.fields import FieldStore
 from lmesim.materials.material import Material, single_law
 from lmesim.materials.presets import preset
 from lmesim.materials.state import ConstitutiveUpdate

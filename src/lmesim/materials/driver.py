@@ -21,7 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lmesim.geometry.material_points import FieldStore
+from lmesim.core.errors import SolverError
+from lmesim.core.fields import FieldStore
 from lmesim.materials.material import Material
 from lmesim.materials.state import ConstitutiveError, ConstitutiveUpdate
 
@@ -37,7 +38,7 @@ QUANTITIES = ("strain", "F_xx", "F_yy", "F_zz", "F_xy", "stress_xx_Pa", "stress_
               "dissipated_J_m3", "stored_J_m3", "plastic_work_J_m3", "entropy_J_m3K")
 
 
-class DriverError(RuntimeError):
+class DriverError(SolverError):
     """The driver's Newton iteration failed; the message names the time and step."""
 
 

@@ -13,11 +13,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from lmesim.core.errors import InputError
 from lmesim.materials import flow_stress as fs
 from lmesim.materials.update import ALPHA, C_E, KAPPA, KAPPA0, MU, RHO_C, T_REF
 
 
-class MaterialError(ValueError):
+class MaterialError(InputError):
     """Invalid material parameter; the message is one line naming it."""
 
 

@@ -26,7 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lmesim.geometry.material_points import FieldStore
+from lmesim.core.errors import SolverError
+from lmesim.core.fields import FieldStore
 from lmesim.materials.conduction import ConductionTerms, conduction_terms
 from lmesim.materials.material import Material
 from lmesim.materials.update import BAD_JACOBIAN, MODULI_VANISH, NOT_CONVERGED, update_many, update_serial
@@ -37,7 +38,7 @@ STATE_FIELDS = ("Fp", "p", "rho_eta", "free_energy", "F_prev", "T_prev", "dissip
 PARALLEL_THRESHOLD = 256
 
 
-class ConstitutiveError(RuntimeError):
+class ConstitutiveError(SolverError):
     """The update failed at some points (non-positive det F or T, or no convergence)."""
 
 

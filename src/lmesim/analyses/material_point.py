@@ -1,0 +1,227 @@
+"""The ``material_point`` analysis: build the material from a case file and run the driver.
+
+A case names a preset or defines the material (``[material]`` plus one
+``[[material.flow_stress]]`` table per temperature domain), a ``[loading]`` path, a
+``[time]`` grid and optional ``[[variant]]`` tables (each one more run of the same
+path with a few overrides, e.g. a different dissipated fraction for figures 2.1-2.3).
+Outputs are described in ``docs/outputs.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lmesim import __version__
+from lmesim.core.schema import validate_table
+from lmesim.io.case import FLOW_DOMAIN, Case, CaseError, time_value
+from lmesim.io.plots import plot_curves
+from lmesim.io.results import RunDirectory
+from lmesim.materials.driver import QUANTITIES, History, Loading, run_material_point
+from lmesim.materials.flow_stress import MODEL_KINDS, PARAMETERS
+from lmesim.materials.material import FlowDomain, FlowStress, Material, MaterialError
+from lmesim.materials.presets import preset
+
+log = logging.getLogger(__name__)
+
+_THERMOELASTIC = ("density_kg_m3", "young_Pa", "poisson", "heat_capacity_J_kgK", "conductivity_W_mK",
+                  "expansion_1_K", "reference_temperature_K", "modulus_temperature_coefficient_1_K")
+
+
+def _flow_from_tables(tables: Any, src: str) -> FlowStress:
+    if not isinstance(tables, list) or not tables or not all(isinstance(t, dict) for t in tables):
+        raise CaseError(f"{src}: [material] flow_stress must be one or more [[material.flow_stress]] tables")
+    domains, transitions, widths = [], [], []
+    for i, table in enumerate(tables):
+        where = f"[[material.flow_stress]] #{i + 1}"
+        model = table.get("model")
+        if model not in MODEL_KINDS:
+            raise CaseError(f"{src}: {where} model = {model!r} must be one of {', '.join(MODEL_KINDS)}")
+        names = [n for n, _u, _d in PARAMETERS[model]]
+        generic = {k: v for k, v in table.items() if k in FLOW_DOMAIN}
+        specific = {k: v for k, v in table.items() if k not in FLOW_DOMAIN}
+        checked = validate_table(generic, FLOW_DOMAIN, where, src)
+        for key, value in specific.items():
+            if key not in names:
+                raise CaseError(f"{src}: unknown key {key!r} in {where} ({model} takes: {', '.join(names)})")
+            if isinstance(value, bool):
+                specific[key] = 1.0 if value else 0.0
+            elif not isinstance(value, int | float):
+                raise CaseError(f"{src}: {where} {key} = {value!r} must be a number")
+        last = i == len(tables) - 1
+        for key in ("below_K", "blend_width_K"):
+            if last and checked[key] is not None:
+                raise CaseError(f"{src}: {where} {key}: the last domain extends to all higher temperatures")
+            if not last and checked[key] is None:
+                raise CaseError(f"{src}: {where} needs {key} ({FLOW_DOMAIN[key].doc})")
+        if not last:
+            transitions.append(checked["below_K"])
+            widths.append(checked["blend_width_K"])
+        domains.append(FlowDomain(model, {k: float(v) for k, v in specific.items()}, checked["dissipated_fraction"]))
+    return FlowStress(tuple(domains), tuple(transitions), tuple(widths))
+
+
+def build_material(case: Case, src: str) -> Material:
+    """The Material of a case: preset defaults, then the [material] keys, then the flow law."""
+    table = case["material"]
+    raw_flow = table["flow_stress"]
+    try:
+        base = preset(table["preset"]) if table["preset"] is not None else None
+        values: dict[str, Any] = {}
+        for key in _THERMOELASTIC:
+            v = table.get(key)
+            if v is None and base is not None:
+                v = getattr(base, key)
+            if v is not None:
+                values[key] = v
+        for key in ("density_kg_m3", "young_Pa", "poisson", "heat_capacity_J_kgK", "conductivity_W_mK"):
+            if key not in values:
+                raise CaseError(f"{src}: [material] {key} is required (or give a preset)")
+        if raw_flow is not None:
+            flow = _flow_from_tables(raw_flow, src)
+        elif base is not None:
+            flow = base.flow
+        else:
+            raise CaseError(f"{src}: [material] needs a preset or [[material.flow_stress]] tables")
+        if table["dissipated_fraction"] is not None:
+            flow = dataclasses.replace(flow, domains=tuple(dataclasses.replace(
+                d, dissipated_fraction=table["dissipated_fraction"]) for d in flow.domains))
+        name = table["name"] or (base.name if base is not None and raw_flow is None else "user")
+        return Material(name=name, flow=flow, source=base.source if base is not None else "case file", **values)
+    except MaterialError as exc:
+        raise CaseError(f"{src}: [material] {exc}") from None
+
+
+def _loadings(case: Case, src: str) -> list[tuple[str, Loading, float | None]]:
+    """(variant name, loading, dissipated-fraction override) for every run of the case."""
+    base = case["loading"]
+    runs = case.variants or [{"name": ""}]
+    out = []
+    for v in runs:
+        where = f"[[variant]] {v['name']!r}" if v["name"] else "[loading]"
+
+        def pick(key: str, v: dict = v) -> Any:
+            return v[key] if v.get(key) is not None else base[key]
+
+        path = base["path"]
+        rate_key = "stress_Pa" if path == "uniaxial_stress" else "strain_rate_1_s"
+        if pick(rate_key) is None:
+            raise CaseError(f"{src}: {where}: path = {path!r} needs {rate_key}")
+        drive = time_value(pick(rate_key), f"{where} {rate_key}", src)
+        temperature = time_value(pick("temperature_K"), f"{where} temperature_K", src)
+        as_fn = (lambda c: (lambda t: c)) if not callable(drive) else (lambda f: f)
+        t_fn = temperature if callable(temperature) else (lambda t, c=temperature: c)
+        loading = Loading(path, pick("temperature"), t_fn,
+                          rate=as_fn(drive) if rate_key == "strain_rate_1_s" else None,
+                          stress=as_fn(drive) if rate_key == "stress_Pa" else None)
+        out.append((v["name"], loading, v.get("dissipated_fraction")))
+    return out
+
+
+def check_loading(case: Case, src: str) -> None:
+    """Validate [loading], [time] and the variants (raises CaseError)."""
+    _loadings(case, src)
+    tcfg = case["time"]
+    if tcfg["dt_s"] > tcfg["end_s"]:
+        raise CaseError(f"{src}: [time] dt_s = {tcfg['dt_s']} exceeds end_s = {tcfg['end_s']}")
+    if tcfg["end_s"] / tcfg["dt_s"] > 1e6:
+        raise CaseError(f"{src}: [time] end_s / dt_s = {tcfg['end_s'] / tcfg['dt_s']:.3g} steps is more than 1e6")
+    if tcfg["dt_initial_s"] is not None or tcfg["growth"] != 1.0:
+        raise CaseError(f"{src}: [time] a material_point analysis uses constant steps (dt_s only)")
+    if tcfg["capacity_matrix"] != "consistent":
+        raise CaseError(f"{src}: [time] capacity_matrix applies to thermal analyses only")
+
+
+def run_point_case(case: Case, out: str | Path) -> dict[str, Any]:
+    """Run every variant and write the run directory; returns the summary."""
+    src = str(case.path)
+    material = build_material(case, src)
+    runs = _loadings(case, src)
+    tcfg = case["time"]
+    started = time.perf_counter()
+    histories: list[tuple[str, History, Material]] = []
+    for name, loading, beta in runs:
+        mat = material
+        if beta is not None:
+            mat = dataclasses.replace(material, flow=dataclasses.replace(material.flow, domains=tuple(
+                dataclasses.replace(d, dissipated_fraction=beta) for d in material.flow.domains)))
+        histories.append((name, run_material_point(mat, loading, tcfg["end_s"], tcfg["dt_s"]), mat))
+    log.info("material_point %s: %d run(s) in %.2f s", case.name, len(runs), time.perf_counter() - started)
+    suffix = [f":{n}" if n else "" for n, _, _ in histories]
+    columns = [f"{q}{s}" for s in suffix for q in QUANTITIES]
+    run = RunDirectory(out, columns)
+    n_rows = max(len(h.time_s) for _, h, _ in histories)
+    longest = max((h for _, h, _ in histories), key=lambda h: len(h.time_s))
+    for k in range(n_rows):
+        row = []
+        for _, h, _ in histories:
+            row += [h[q][k] if k < len(h.time_s) else np.nan for q in QUANTITIES]
+        run.record(float(longest.time_s[k]), row)
+    every = case["output"]["field_every"] or max(1, (n_rows - 1) // 20)
+    for k in list(range(0, n_rows, every)) + ([n_rows - 1] if (n_rows - 1) % every else []):
+        x = np.zeros((len(histories), 3))
+        x[:, 0] = np.arange(len(histories))
+        data = {q: np.array([h[q][min(k, len(h.time_s) - 1)] for _, h, _ in histories]) for q in QUANTITIES}
+        run.write_points(float(longest.time_s[k]), x, data)
+    metrics: dict[str, float] = {}
+    for (_name, h, mat), s in zip(histories, suffix, strict=True):
+        # self-check: |tau_Mises / J_th / sigma_y(p, pdot, T) - 1| once p > 1 % (the first plastic
+        # steps carry the one-step lag of the hardening in the rate term, see docs/materials.md)
+        plastic = (h["p"] > 0.01) & (h["pdot_1_s"] > 0.0)
+        dev = np.abs(h["mises_kirchhoff_Pa"][plastic] / h["thermal_dilatation"][plastic] / mat.flow.flow_stress(
+            h["p"][plastic], h["pdot_1_s"][plastic], h["T_K"][plastic]) - 1.0)
+        metrics.update({f"final_strain{s}": float(h["strain"][-1]), f"final_stress_xx_Pa{s}": float(
+            h["stress_xx_Pa"][-1]), f"final_stress_xy_Pa{s}": float(h["stress_xy_Pa"][-1]),
+            f"final_p{s}": float(h["p"][-1]), f"final_T_K{s}": float(h["T_K"][-1]),
+            f"max_T_K{s}": float(h["T_K"].max()), f"dissipated_J_m3{s}": float(h["dissipated_J_m3"][-1]),
+            f"stored_J_m3{s}": float(h["stored_J_m3"][-1]),
+            f"max_flow_stress_deviation{s}": float(dev.max()) if dev.size else 0.0})
+    if case["output"]["plots"]:
+        _plots(run, case, histories)
+    failed = [(n, h) for n, h, _ in histories if h.status != "completed"]
+    status = "failed" if failed else "completed"
+    message = "; ".join(f"{n or case.name}: {h.message}" for n, h in failed)
+    summary = {"case": case.name, "analysis": case.analysis, "case_file": src, "lmesim_version": __version__,
+               "material": material.name, "material_source": material.source, "path": case["loading"]["path"],
+               "variants": [n for n, _, _ in histories if n], "steps": int(n_rows - 1),
+               "end_time_s": float(longest.time_s[-1]) if not failed else None, "metrics": metrics,
+               "message": message}
+    return run.finish(status, summary)
+
+
+def _plots(run: RunDirectory, case: Case, histories: list[tuple[str, History, Material]]) -> None:
+    shear = case["loading"]["path"] == "simple_shear"
+    comp = "stress_xy_Pa" if shear else "stress_xx_Pa"
+    xlabel = "shear strain gamma [-]" if shear else "true axial strain [-]"
+    label = [n or case.name for n, _, _ in histories]
+    curves = [(lab, h["strain"], h[comp] / 1e6) for lab, (_, h, _) in zip(label, histories, strict=True)]
+    flow = []
+    for lab, (_, h, m) in zip(label, histories, strict=True):
+        # the laws bound tau / J_th: shown as a Cauchy stress, sigma_y J_th / J
+        J = h["F_xx"] * h["F_yy"] * h["F_zz"]  # F is diagonal, or upper triangular in shear
+        on = h["p"] > 0
+        law = (m.flow.flow_stress(h["p"], h["pdot_1_s"], h["T_K"]) * h["thermal_dilatation"] / J
+               / (np.sqrt(3) if shear else 1.0))
+        flow.append((f"{lab}: {'sigma_y / sqrt 3' if shear else 'sigma_y'} of the law", h["strain"][on],
+                     law[on] / 1e6))
+    plot_curves(run.plots / "stress_strain.png", curves, flow, xlabel, f"Cauchy {comp[:-3]} [MPa]",
+                f"{case.name}: stress")
+    plot_curves(run.plots / "temperature_strain.png",
+                [(lab, h["strain"], h["T_K"]) for lab, (_, h, _) in zip(label, histories, strict=True)], [],
+                xlabel, "temperature [K]", f"{case.name}: temperature")
+    plot_curves(run.plots / "strain_time.png",
+                [(f"{lab}: {'gamma' if shear else 'strain'}", h.time_s, h["strain"])
+                 for lab, (_, h, _) in zip(label, histories, strict=True)]
+                + [(f"{lab}: p", h.time_s, h["p"]) for lab, (_, h, _) in zip(label, histories, strict=True)],
+                [], "time [s]", "strain [-]", f"{case.name}: strain and equivalent plastic strain")
+    energy = []
+    for lab, (_, h, _) in zip(label, histories, strict=True):
+        energy += [(f"dissipated energy, run {lab!r}", h["strain"], h["dissipated_J_m3"] / 1e6),
+                   (f"stored energy W^p, run {lab!r}", h["strain"], h["stored_J_m3"] / 1e6)]
+    plot_curves(run.plots / "energy_strain.png", energy, [], xlabel, "energy per volume [MJ/m^3]",
+                f"{case.name}: dissipated and stored plastic energy")

@@ -1,0 +1,78 @@
+"""Boundary conditions and time functions (SI units).
+
+A value is a number, a :class:`TimeFunction` (piecewise linear in time), or a
+callable ``f(x, t)`` of the positions ``x`` (k, d) in metres and the time ``t``
+in seconds that returns (k,) values. Callables serve analytic tests and scripts;
+case files use numbers and tables.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from lmesim.core.timefunctions import TimeFunction, Value, evaluate
+
+__all__ = ["BoundaryFlux", "Convection", "NodalValue", "TimeFunction", "Traction", "Value", "evaluate",
+           "time_grid"]
+
+
+@dataclass
+class NodalValue:
+    """Prescribed nodal value (temperature in K, or a displacement component in m).
+
+    nodes : (n,) boolean mask; component : displacement component (0 for scalars)
+    """
+
+    nodes: np.ndarray
+    value: Value
+    component: int = 0
+
+
+@dataclass
+class BoundaryFlux:
+    """Heat flux into the body (W/m^2) on boundary quadrature points ``points`` (g,) mask."""
+
+    points: np.ndarray
+    value: Value
+
+
+@dataclass
+class Convection:
+    """Convective loss ``h (T - T_air)``: h in W/(m^2 K), T_air in K."""
+
+    points: np.ndarray
+    coefficient: float
+    air_temperature: Value
+
+
+@dataclass
+class Traction:
+    """Surface traction (Pa) on boundary points; ``components`` (d,) values, each a Value."""
+
+    points: np.ndarray
+    components: Sequence[Value]
+
+
+def time_grid(end: float, dt: float, dt_initial: float | None = None, growth: float = 1.0,
+              start: float = 0.0) -> np.ndarray:
+    """Time instants from ``start`` to ``end`` (s).
+
+    Steps start at ``dt_initial`` (default ``dt``) and grow by the factor
+    ``growth`` up to ``dt``; the last step is shortened to land on ``end``.
+    Graded steps resolve the initial jump of a suddenly imposed temperature.
+    """
+    if not end > start:
+        raise ValueError(f"end time {end} must exceed the start time {start}")
+    if not dt > 0 or (dt_initial is not None and not dt_initial > 0):
+        raise ValueError("time steps must be positive")
+    if growth < 1.0:
+        raise ValueError(f"growth must be >= 1, got {growth}")
+    step = dt if dt_initial is None else min(dt_initial, dt)
+    times = [start]
+    while times[-1] < end - 1e-12 * (end - start):
+        times.append(min(times[-1] + step, end))
+        step = min(step * growth, dt)
+    return np.asarray(times)
