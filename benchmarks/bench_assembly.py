@@ -16,7 +16,7 @@ from lmesim.geometry.discretization import Discretization
 from lmesim.geometry.nodesets import rectangle_nodes
 from lmesim.physics.conduction import conductivity_matrix
 from lmesim.physics.elasticity import stiffness_matrix
-from lmesim.solvers.linear import DirichletSystem
+from lmesim.solvers.system import DirichletSystem
 
 
 def bench(target_points: int) -> dict:

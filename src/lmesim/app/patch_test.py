@@ -14,7 +14,7 @@ from lmesim.basis.body import BodyBasis
 from lmesim.geometry.discretization import Discretization
 from lmesim.geometry.nodesets import rectangle_nodes
 from lmesim.physics.elasticity import displacement_gradient, stiffness_matrix
-from lmesim.solvers.linear import DirichletSystem
+from lmesim.solvers.system import DirichletSystem
 
 AFFINE_MAP = np.array([[1.0, -np.sqrt(3.0) / 2.0], [np.sqrt(3.0), 0.5]])
 

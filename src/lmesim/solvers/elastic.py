@@ -1,18 +1,52 @@
-"""Static small-strain linear elasticity (plane strain, axisymmetric, 3D)."""
+"""Static small-strain linear elasticity (plane strain, axisymmetric, 3D).
+
+``K u = f_traction`` with nodal displacement conditions. The stiffness is assembled
+on the first solve. Before factorising, the rigid motions that no condition holds
+are named (:class:`~lmesim.solvers.system.ConstrainedSystem`). Units: m, Pa, N.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 
 from lmesim.assembly.pattern import SparsityPattern
 from lmesim.basis.body import BodyBasis
-from lmesim.physics.conditions import NodalValue, Traction, evaluate
+from lmesim.core.timefunctions import evaluate
+from lmesim.physics.conditions import NodalValue, Traction
 from lmesim.physics.conduction import boundary_load
 from lmesim.physics.elasticity import stiffness_matrix
-from lmesim.solvers.linear import DirichletSystem
+from lmesim.solvers.constraints import Constraints
+from lmesim.solvers.system import ConstrainedSystem
+
+
+def rigid_modes(nodes: np.ndarray, kind: str) -> dict[str, np.ndarray]:
+    """Rigid motions of the node set as flattened (n d,) displacement fields.
+
+    Planar: translations along each axis and (2D, 3D) infinitesimal rotations.
+    Axisymmetric (r, z): only the axial translation (a radial motion strains the hoop).
+    """
+    n, d = nodes.shape
+    modes: dict[str, np.ndarray] = {}
+    names = ("r", "z") if kind == "axisymmetric" else ("x", "y", "z")
+    for i in range(d):
+        if kind == "axisymmetric" and i == 0:
+            continue
+        u = np.zeros((n, d))
+        u[:, i] = 1.0
+        modes[f"a rigid translation along {names[i]}"] = u.ravel()
+    if kind != "axisymmetric" and d >= 2:
+        c = nodes - nodes.mean(axis=0)
+        pairs = [(0, 1, "z")] if d == 2 else [(1, 2, "x"), (2, 0, "y"), (0, 1, "z")]
+        for i, j, axis in pairs:
+            u = np.zeros((n, d))
+            u[:, i] = -c[:, j]
+            u[:, j] = c[:, i]
+            modes[f"a rigid rotation about {axis}"] = u.ravel()
+    return modes
 
 
 @dataclass
@@ -32,22 +66,30 @@ class ElasticProblem:
     poisson: float | np.ndarray
     displacements: Sequence[NodalValue] = ()
     tractions: Sequence[Traction] = ()
+    _cache: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
-        d = self.bb.disc.dim
-        self.pattern = SparsityPattern(self.bb.sf, d)
-        self.k = stiffness_matrix(self.bb, self.pattern, self.young, self.poisson)
-        self.fixed = np.zeros((self.bb.disc.n_nodes, d), dtype=bool)
+        n, d = self.bb.disc.n_nodes, self.bb.disc.dim
+        self.fixed = np.zeros((n, d), dtype=bool)
         for bc in self.displacements:
             self.fixed[bc.nodes, bc.component] = True
-        self.system = DirichletSystem(self.k, self.fixed.ravel())
+        self.constraints = Constraints(n * d)
+        for bc in self.displacements:
+            dofs = np.flatnonzero(bc.nodes) * d + bc.component
+            x = self.bb.disc.nodes[bc.nodes]
+            self.constraints.fix(dofs, lambda t, v=bc.value, x=x: evaluate(v, x, t))
+
+    @property
+    def k(self) -> sp.csr_matrix:
+        """Stiffness K (N/m), (n d, n d), dofs node-major."""
+        if "k" not in self._cache:
+            pattern = SparsityPattern(self.bb.sf, self.bb.disc.dim)
+            self._cache["k"] = stiffness_matrix(self.bb, pattern, self.young, self.poisson)
+        return self._cache["k"]
 
     def fixed_values(self, t: float) -> np.ndarray:
         """Prescribed displacement values on the fixed dofs at time t, m."""
-        values = np.zeros(self.fixed.shape)
-        for bc in self.displacements:
-            values[bc.nodes, bc.component] = evaluate(bc.value, self.bb.disc.nodes[bc.nodes], t)
-        return values.ravel()[self.fixed.ravel()]
+        return self.constraints.offset(t)[self.fixed.ravel()]
 
     def load(self, t: float) -> np.ndarray:
         """Nodal forces from the tractions, (n, d), N (axisymmetric: whole ring)."""
@@ -59,9 +101,15 @@ class ElasticProblem:
                 density[tr.points, i] += evaluate(comp, qx[tr.points], t)
         return boundary_load(self.bb, density)
 
+    def system(self) -> ConstrainedSystem:
+        if "system" not in self._cache:
+            modes = rigid_modes(self.bb.disc.nodes, self.bb.disc.kind)
+            self._cache["system"] = ConstrainedSystem(self.k, self.constraints, "elastic solve", modes)
+        return self._cache["system"]
+
     def solve(self, t: float = 0.0) -> np.ndarray:
         """Displacement coefficients (n, d), m."""
-        u = self.system.solve(self.load(t).ravel(), self.fixed_values(t))
+        u = self.system().solve(self.load(t).ravel(), t)
         return u.reshape(-1, self.bb.disc.dim)
 
     def reactions(self, u: np.ndarray, t: float = 0.0) -> np.ndarray:

@@ -1,7 +1,8 @@
 """Steady and transient (backward Euler) linear heat conduction.
 
-Transient: ``(M/dt + K + H) T_{n+1} = M/dt T_n + f_{n+1} + H_air_{n+1}``, with the
-system factorised once per distinct time step. SI units; temperatures in K.
+Transient: ``(M/dt + K + H) T_{n+1} = M/dt T_n + f_{n+1} + H_air_{n+1}`` (section 4.4),
+with one factorisation per distinct time step. Nothing is assembled before the first
+solve, so building the problem is cheap (``lmesim check`` builds it). SI units; K.
 """
 
 from __future__ import annotations
@@ -14,14 +15,11 @@ import scipy.sparse as sp
 
 from lmesim.assembly.pattern import SparsityPattern
 from lmesim.basis.body import BodyBasis
-from lmesim.physics.conditions import BoundaryFlux, Convection, NodalValue, evaluate
-from lmesim.physics.conduction import (
-    boundary_load,
-    boundary_mass,
-    capacity_matrix,
-    conductivity_matrix,
-)
-from lmesim.solvers.linear import DirichletSystem
+from lmesim.core.timefunctions import evaluate, is_constant
+from lmesim.physics.conditions import BoundaryFlux, Convection, NodalValue
+from lmesim.physics.conduction import boundary_load, boundary_mass, capacity_matrix, conductivity_matrix
+from lmesim.solvers.constraints import Constraints
+from lmesim.solvers.system import ConstrainedSystem
 
 
 @dataclass
@@ -49,45 +47,91 @@ class ThermalProblem:
     convections: Sequence[Convection] = ()
     lumped_capacity: bool = False
     _systems: dict = field(default_factory=dict, repr=False)
+    _operators: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
-        self.pattern = SparsityPattern(self.bb.sf, 1)
-        self.k = conductivity_matrix(self.bb, self.pattern, np.asarray(self.conductivity, float))
-        rho_c = np.asarray(self.density, float) * np.asarray(self.heat_capacity, float)
-        self.m = capacity_matrix(self.bb, self.pattern, rho_c)
-        if self.lumped_capacity:
-            self.m = sp.diags(np.asarray(self.m.sum(axis=1)).ravel()).tocsr()
-        g = self.bb.disc.boundary.qx.shape[0]
-        h = np.zeros(g)
-        for conv in self.convections:
-            h[conv.points] += conv.coefficient
-        self.h = boundary_mass(self.bb, h)
-        self.fixed = np.zeros(self.bb.disc.n_nodes, dtype=bool)
+        n = self.bb.disc.n_nodes
+        self.fixed = np.zeros(n, dtype=bool)
         for bc in self.temperatures:
             self.fixed |= bc.nodes
+        self.constraints = Constraints(n)
+        for bc in self.temperatures:
+            self.constraints.fix(bc.nodes, self._nodal_value(bc))
+        self._constant_load = all(is_constant(b.value) for b in self.fluxes) and all(
+            is_constant(c.air_temperature) for c in self.convections)
+
+    def _nodal_value(self, bc: NodalValue):
+        x = self.bb.disc.nodes[bc.nodes]
+        if is_constant(bc.value):
+            v = float(bc.value)
+            return lambda t: v
+        return lambda t: evaluate(bc.value, x, t)
+
+    def _assemble(self) -> None:
+        if self._operators:
+            return
+        pattern = SparsityPattern(self.bb.sf, 1)
+        k = conductivity_matrix(self.bb, pattern, np.asarray(self.conductivity, float))
+        rho_c = np.asarray(self.density, float) * np.asarray(self.heat_capacity, float)
+        m = capacity_matrix(self.bb, pattern, rho_c)
+        if self.lumped_capacity:
+            m = sp.diags(np.asarray(m.sum(axis=1)).ravel()).tocsr()
+        h = np.zeros(self.bb.disc.boundary.qx.shape[0])
+        for conv in self.convections:
+            h[conv.points] += conv.coefficient
+        self._operators.update(k=k, m=m, h=boundary_mass(self.bb, h))
+
+    @property
+    def k(self) -> sp.csr_matrix:
+        """Conduction matrix K (W/K)."""
+        self._assemble()
+        return self._operators["k"]
+
+    @property
+    def m(self) -> sp.csr_matrix:
+        """Capacity matrix M (J/K), consistent or lumped."""
+        self._assemble()
+        return self._operators["m"]
+
+    @property
+    def h(self) -> sp.csr_matrix:
+        """Convection matrix H (W/K)."""
+        self._assemble()
+        return self._operators["h"]
 
     def fixed_values(self, t: float) -> np.ndarray:
         """Prescribed temperatures (K) on the fixed nodes at time t (later conditions win)."""
-        values = np.zeros(self.bb.disc.n_nodes)
-        for bc in self.temperatures:
-            values[bc.nodes] = evaluate(bc.value, self.bb.disc.nodes[bc.nodes], t)
-        return values[self.fixed]
+        return self.constraints.offset(t)[self.fixed]
 
     def load(self, t: float) -> np.ndarray:
         """Boundary heat input f + H_air (W) at time t, (n,)."""
+        if self._constant_load and "load" in self._operators:
+            return self._operators["load"]
         qx = self.bb.disc.boundary.qx
         density = np.zeros(qx.shape[0])
         for bc in self.fluxes:
             density[bc.points] += evaluate(bc.value, qx[bc.points], t)
         for conv in self.convections:
-            density[conv.points] += conv.coefficient * evaluate(conv.air_temperature,
-                                                                qx[conv.points], t)
-        return boundary_load(self.bb, density)
+            density[conv.points] += conv.coefficient * evaluate(conv.air_temperature, qx[conv.points], t)
+        load = boundary_load(self.bb, density)
+        if self._constant_load:
+            self._operators["load"] = load
+        return load
+
+    def uniform_mode(self) -> dict[str, np.ndarray]:
+        """The null mode of K: a uniform temperature (undetermined without T or convection)."""
+        return {"the temperature level (a uniform temperature: no temperature condition, no convection)":
+                np.ones(self.bb.disc.n_nodes)}
+
+    def steady_system(self) -> ConstrainedSystem:
+        if "steady" not in self._systems:
+            self._systems["steady"] = ConstrainedSystem(self.k + self.h, self.constraints, "steady conduction",
+                                                        self.uniform_mode())
+        return self._systems["steady"]
 
     def steady(self, t: float = 0.0) -> np.ndarray:
         """Steady temperature coefficients (n,), K."""
-        system = DirichletSystem(self.k + self.h, self.fixed)
-        return system.solve(self.load(t), self.fixed_values(t))
+        return self.steady_system().solve(self.load(t), t)
 
     def transient(self, initial: np.ndarray, times: np.ndarray) -> Iterator[tuple[float, np.ndarray]]:
         """Backward-Euler steps; yields ``(t, T)`` at each of ``times[1:]``.
@@ -95,11 +139,13 @@ class ThermalProblem:
         initial : (n,) temperature coefficients at ``times[0]`` (K)
         """
         temp = np.array(initial, dtype=float)
-        for t0, t1 in zip(times[:-1], times[1:], strict=True):
+        for step, (t0, t1) in enumerate(zip(times[:-1], times[1:], strict=True), start=1):
             dt = float(t1 - t0)
             key = round(dt, 12)
             if key not in self._systems:
-                self._systems[key] = DirichletSystem(self.m / dt + self.k + self.h, self.fixed)
+                self._systems[key] = ConstrainedSystem(self.m / dt + self.k + self.h, self.constraints,
+                                                       "transient conduction")
+            self._systems[key].what = f"transient conduction, step {step} (t = {t1:.6g} s)"
             rhs = self.m @ temp / dt + self.load(t1)
-            temp = self._systems[key].solve(rhs, self.fixed_values(t1))
+            temp = self._systems[key].solve(rhs, float(t1))
             yield float(t1), temp

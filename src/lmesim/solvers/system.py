@@ -1,0 +1,90 @@
+"""A constrained linear system ``A u = b`` with ``u = T q + g``, factorised once.
+
+Before factorising it checks that the constraints remove every null mode the caller
+names (rigid motions, a uniform temperature): a body held by tractions only, or a
+steady conduction problem with fluxes only, fails here with a message that names the
+free modes, instead of "completing" with displacements of 1e11 m.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+import scipy.sparse as sp
+
+from lmesim.core.errors import SolverError
+from lmesim.solvers.constraints import Constraints
+from lmesim.solvers.linear import DirectSolver, LinearSolver, checked_solve, null_modes
+
+
+class ConstrainedSystem:
+    """``A u = b`` under :class:`Constraints`, reduced to ``T^T A T q = T^T (b - A g) + f_master``.
+
+    Parameters
+    ----------
+    matrix : (N, N) sparse matrix A
+    constraints : fixed dofs and tied groups
+    what : name of the problem, for messages ("steady conduction", "elastic solve")
+    modes : {name: (N,) vector} null modes of the unconstrained A to check (rigid motions, ...)
+    solver : the linear solver (default: SuperLU, :class:`DirectSolver`)
+    """
+
+    def __init__(self, matrix: sp.spmatrix, constraints: Constraints, what: str,
+                 modes: Mapping[str, np.ndarray] | None = None, solver: LinearSolver | None = None):
+        self.matrix = sp.csr_matrix(matrix)
+        self.constraints = constraints
+        self.what = what
+        t = constraints.matrix()
+        self._t = t
+        self.reduced = (t.T @ self.matrix @ t).tocsc()
+        if modes:
+            free = self._free_modes(modes)
+            if free:
+                raise SolverError(f"{what}: the conditions leave {', '.join(free)} free: add a displacement "
+                                  "or temperature condition (or convection) that fixes it")
+        self._factor = (solver or DirectSolver()).factorize(self.reduced) if self.reduced.shape[0] else None
+
+    def _free_modes(self, modes: Mapping[str, np.ndarray]) -> list[str]:
+        prescribed = self.constraints.prescribed()
+        admissible = {}
+        for name, r in modes.items():
+            scale = float(np.abs(r).max(initial=0.0))
+            if scale == 0.0 or float(np.abs(r[prescribed]).max(initial=0.0)) > 1e-12 * scale:
+                continue  # a constraint holds this mode
+            if any(np.ptp(r[g.dofs]) > 1e-12 * scale for g in self.constraints.groups):
+                continue  # a tied group cannot follow it
+            admissible[name] = r
+        return null_modes(self.matrix, admissible)
+
+    def solve(self, rhs: np.ndarray, t: float = 0.0) -> np.ndarray:
+        """Full solution ``u`` (N,) for the full right-hand side ``b`` (N,) at time t (s)."""
+        g = self.constraints.offset(t)
+        if self._factor is None:
+            return g
+        b_r = self._t.T @ (rhs - self.matrix @ g) + self.constraints.master_loads(t)
+        q = checked_solve(self._factor, self.reduced, b_r, self.what)
+        return self._t @ q + g
+
+    def residual(self, u: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        """``A u - b`` (N,): the reactions on constrained dofs (zero elsewhere up to round-off)."""
+        return self.matrix @ u - rhs
+
+
+class DirichletSystem:
+    """``A u = b`` with ``u[fixed]`` given at each solve (a convenience over :class:`ConstrainedSystem`).
+
+    matrix : (N, N) sparse; fixed : (N,) boolean mask of the prescribed unknowns
+    """
+
+    def __init__(self, matrix: sp.spmatrix, fixed: np.ndarray, what: str = "linear solve"):
+        self.fixed = np.asarray(fixed, dtype=bool)
+        self._values = np.zeros(int(self.fixed.sum()))
+        constraints = Constraints(self.fixed.size)
+        constraints.fix(self.fixed, lambda t: self._values)
+        self._system = ConstrainedSystem(matrix, constraints, what)
+
+    def solve(self, rhs: np.ndarray, fixed_values: np.ndarray) -> np.ndarray:
+        """Full solution (N,) given the right-hand side (N,) and the values on the fixed unknowns."""
+        self._values = np.asarray(fixed_values, dtype=float)
+        return self._system.solve(rhs)
