@@ -25,9 +25,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from numba import njit
+from numba import njit, prange
 
-from lmesim.assembly.pattern import _position
 from lmesim.basis.lme import ShapeFunctions
 
 
@@ -90,50 +89,148 @@ def corrected_gradients(
 
 
 # --- symmetric variant: one corrected gradient on both sides (docs/basis.md) -------------
+#
+# The nodal system is a conduction-like scalar form: with the per-entry operators
+# ``P_a(p) = [N_a, N_a y_a]`` (q = d + 1 columns) and ``Q_a(p) = w_p [N_a, N_a M_p^-1 y_a]``,
+# ``L_ab = delta_ab sum_p w_p N_a - sum_p Q_a . P_b``. It is assembled row-parallel over
+# the node -> material-point adjacency, as the kernels of ``lmesim.assembly.pattern`` do,
+# but in one fused kernel that also builds the (sorted) node graph and accumulates each
+# row in a dense scratch row instead of searching the sorted row for every pair: the
+# scipy product ``N^T N`` of ``SparsityPattern`` plus ``assemble_scalar_rows`` with q = 3
+# cost 0.4 s + 1.4 s at 1e5 points, this kernel 0.35-0.45 s (docs/performance.md).
 
-@njit(cache=True)
-def _consistency_system(indptr, indices, offsets, nbr, values, nodes, xp, weight):  # pragma: no cover
-    """Matrix L (pattern data) and the per-point inverse second moments M_p^-1 (m, d, d).
 
-    ``L_ab = sum_p w_p [N_a d_ab - N_a N_b (1 + y_a . M_p^-1 y_b)]``, ``y_a = x_a - x_p``,
-    ``M_p = sum_a N_a y_a (x) y_a``.
+@njit(cache=True, parallel=True)
+def _moments(offsets, nbr, values, nodes, xp, weight):  # pragma: no cover - compiled
+    """Per-entry operators of the nodal system and the per-point ``M_p^-1``.
+
+    offsets: (m+1,), nbr: (nnz,), values: (nnz,), nodes: (n, d), xp: (m, d), weight: (m,).
+    Returns ``trial`` (nnz, d+1) = ``[N_a, N_a y_a]`` with ``y_a = x_a - x_p``, ``test``
+    (nnz, d+1) = ``w_p [N_a, N_a M_p^-1 y_a]`` (so that ``trial_a . diag(1, M_p^-1) trial_b
+    w_p = test_a . trial_b``) and ``minv`` (m, d, d), ``M_p = sum_a N_a y_a (x) y_a``.
     """
     m = offsets.shape[0] - 1
     d = nodes.shape[1]
-    data = np.zeros(indices.shape[0])
-    minv = np.zeros((m, d, d))
-    for p in range(m):
+    trial = np.empty((nbr.shape[0], d + 1))
+    test = np.empty((nbr.shape[0], d + 1))
+    minv = np.empty((m, d, d))
+    for p in prange(m):
         o0, o1 = offsets[p], offsets[p + 1]
         M = np.zeros((d, d))
         for e in range(o0, o1):
+            trial[e, 0] = values[e]
             for i in range(d):
                 yi = nodes[nbr[e], i] - xp[p, i]
+                trial[e, 1 + i] = values[e] * yi
                 for j in range(d):
                     M[i, j] += values[e] * yi * (nodes[nbr[e], j] - xp[p, j])
         mi = np.linalg.inv(M)
         minv[p] = mi
         w = weight[p]
-        for ea in range(o0, o1):
-            a = nbr[ea]
-            for eb in range(o0, o1):
-                b = nbr[eb]
-                q = 0.0
-                for i in range(d):
-                    for j in range(d):
-                        q += (nodes[a, i] - xp[p, i]) * mi[i, j] * (nodes[b, j] - xp[p, j])
-                v = -values[ea] * values[eb] * (1.0 + q)
-                if a == b:
-                    v += values[ea]
-                data[_position(indptr, indices, a, b)] += w * v
-    return data, minv
+        for e in range(o0, o1):
+            test[e, 0] = w * values[e]
+            for i in range(d):
+                s = 0.0
+                for j in range(d):
+                    s += mi[i, j] * trial[e, 1 + j]
+                test[e, 1 + i] = w * s
+    return trial, test, minv
 
 
 @njit(cache=True)
+def _node_adjacency(offsets, nbr, n):  # pragma: no cover - compiled
+    """Node -> (point, entry) adjacency, entries in CSR order (a stable counting sort).
+
+    Returns ``node_ptr`` (n+1,), ``node_points`` (nnz,), ``node_entries`` (nnz,), as
+    :class:`~lmesim.assembly.pattern.SparsityPattern` stores them.
+    """
+    m = offsets.shape[0] - 1
+    node_ptr = np.zeros(n + 1, dtype=np.int64)
+    for e in range(nbr.shape[0]):
+        node_ptr[nbr[e] + 1] += 1
+    for a in range(n):
+        node_ptr[a + 1] += node_ptr[a]
+    fill = node_ptr[:-1].copy()
+    node_points = np.empty(nbr.shape[0], dtype=np.int64)
+    node_entries = np.empty(nbr.shape[0], dtype=np.int64)
+    for p in range(m):
+        for e in range(offsets[p], offsets[p + 1]):
+            t = fill[nbr[e]]
+            node_points[t] = p
+            node_entries[t] = e
+            fill[nbr[e]] = t + 1
+    return node_ptr, node_points, node_entries
+
+
+@njit(cache=True, parallel=True)
+def _assemble_system(offsets, nbr, values, weight, trial, test, node_ptr, node_points, node_entries,
+                     n):  # pragma: no cover - compiled
+    """CSR ``(indptr, indices, data)`` of ``L`` with sorted rows, parallel over blocks of rows.
+
+    Pass 1 counts the nodes that share a material point with each row's node; pass 2
+    accumulates ``L_ab = w_p N_a d_ab - test_a . trial_b`` into a dense scratch row indexed
+    by the column (no search in the sorted row), then gathers it. Each block of rows owns
+    a marker and a scratch array of n, so there are no write races.
+    """
+    nblocks = min(n, 256)
+    counts = np.zeros(n, dtype=np.int64)
+    q = trial.shape[1]
+    for blk in prange(nblocks):
+        mark = np.full(n, -1, dtype=np.int64)
+        for a in range(blk * n // nblocks, (blk + 1) * n // nblocks):
+            c = 0
+            for t in range(node_ptr[a], node_ptr[a + 1]):
+                p = node_points[t]
+                for e in range(offsets[p], offsets[p + 1]):
+                    b = nbr[e]
+                    if mark[b] != a:
+                        mark[b] = a
+                        c += 1
+            counts[a] = c
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    for a in range(n):
+        indptr[a + 1] = indptr[a] + counts[a]
+    indices = np.empty(indptr[n], dtype=np.int64)
+    data = np.empty(indptr[n])
+    for blk in prange(nblocks):
+        mark = np.full(n, -1, dtype=np.int64)
+        acc = np.zeros(n)
+        for a in range(blk * n // nblocks, (blk + 1) * n // nblocks):
+            c = indptr[a]
+            mass = 0.0
+            for t in range(node_ptr[a], node_ptr[a + 1]):
+                p = node_points[t]
+                ea = node_entries[t]
+                mass += weight[p] * values[ea]
+                for e in range(offsets[p], offsets[p + 1]):
+                    b = nbr[e]
+                    v = 0.0
+                    for k in range(q):
+                        v -= test[ea, k] * trial[e, k]
+                    if mark[b] != a:
+                        mark[b] = a
+                        acc[b] = v
+                        indices[c] = b
+                        c += 1
+                    else:
+                        acc[b] += v
+            acc[a] += mass
+            row = indices[indptr[a]:indptr[a + 1]]
+            row.sort()
+            for t in range(indptr[a], indptr[a + 1]):
+                data[t] = acc[indices[t]]
+    return indptr, indices, data
+
+
+@njit(cache=True, parallel=True)
 def _apply_correction(offsets, nbr, values, grads, nodes, xp, minv, xi):  # pragma: no cover - compiled
-    """``G_a = grad N_a + N_a [xi_a - xibar_p - D_p y_a]``, ``D_p = (sum_a N_a xi_a (x) y_a) M_p^-1``."""
-    out = grads.copy()
+    """``G_a = grad N_a + N_a [xi_a - xibar_p - D_p y_a]``, ``D_p = (sum_a N_a xi_a (x) y_a) M_p^-1``.
+
+    Parallel over points; returns (nnz, d).
+    """
+    out = np.empty_like(grads)
     d = nodes.shape[1]
-    for p in range(offsets.shape[0] - 1):
+    for p in prange(offsets.shape[0] - 1):
         o0, o1 = offsets[p], offsets[p + 1]
         xbar = np.zeros(d)
         S = np.zeros((d, d))
@@ -143,15 +240,45 @@ def _apply_correction(offsets, nbr, values, grads, nodes, xp, minv, xi):  # prag
                 xbar[i] += values[e] * xi[a, i]
                 for j in range(d):
                     S[i, j] += values[e] * xi[a, i] * (nodes[a, j] - xp[p, j])
-        D = S @ minv[p]
+        D = np.zeros((d, d))
+        for i in range(d):
+            for j in range(d):
+                for k in range(d):
+                    D[i, j] += S[i, k] * minv[p, k, j]
         for e in range(o0, o1):
             a = nbr[e]
             for i in range(d):
                 dy = 0.0
                 for j in range(d):
                     dy += D[i, j] * (nodes[a, j] - xp[p, j])
-                out[e, i] += values[e] * (xi[a, i] - xbar[i] - dy)
+                out[e, i] = grads[e, i] + values[e] * (xi[a, i] - xbar[i] - dy)
     return out
+
+
+def consistency_system(
+    sf: ShapeFunctions, nodes: np.ndarray, points: np.ndarray, weight: np.ndarray,
+) -> tuple[sp.csr_matrix, np.ndarray]:
+    """The nodal matrix ``L`` (n, n) of the symmetric correction and ``M_p^-1`` (m, d, d).
+
+    ``L_ab = sum_p w_p [N_a d_ab - N_a N_b (1 + y_a . M_p^-1 y_b)]`` (m^d), assembled
+    row-parallel as a scalar form with the operators ``[N_a, N_a y_a]``.
+
+    Parameters
+    ----------
+    sf : shape functions at the m material points
+    nodes : (n, d) node positions, metres
+    points : (m, d) material points, metres
+    weight : (m,) material-point weights
+    """
+    n = sf.n_nodes
+    nodes = np.ascontiguousarray(nodes, dtype=float)
+    points = np.ascontiguousarray(points, dtype=float)
+    weight = np.ascontiguousarray(weight, dtype=float)
+    trial, test, minv = _moments(sf.offsets, sf.indices, sf.values, nodes, points, weight)
+    node_ptr, node_points, node_entries = _node_adjacency(sf.offsets, sf.indices, n)
+    indptr, indices, data = _assemble_system(sf.offsets, sf.indices, sf.values, weight, trial, test, node_ptr,
+                                             node_points, node_entries, n)
+    return sp.csr_matrix((data, indices, indptr), shape=(n, n)), minv
 
 
 def symmetric_gradients(
@@ -176,14 +303,17 @@ def symmetric_gradients(
     nodes : (n, d) node positions; points : (m, d) material points; the rest as in
     :func:`integration_defect`.
     """
-    from lmesim.assembly.pattern import SparsityPattern
-
-    pattern = SparsityPattern(sf, 1)
+    nodes = np.ascontiguousarray(nodes, dtype=float)
+    points = np.ascontiguousarray(points, dtype=float)
     defect = integration_defect(sf, sf.grads, weight, boundary, boundary_weight, boundary_normal, hoop_radius)
-    data, minv = _consistency_system(pattern.indptr, pattern.indices, sf.offsets, sf.indices, sf.values,
-                                     np.ascontiguousarray(nodes, dtype=float),
-                                     np.ascontiguousarray(points, dtype=float), weight)
-    L = pattern.matrix(data).tocsc()
+    L, minv = consistency_system(sf, nodes, points, weight)
+    xi = _solve_consistency(L, defect, nodes)
+    return _apply_correction(sf.offsets, sf.indices, sf.values, sf.grads, nodes, points, minv,
+                             np.ascontiguousarray(xi))
+
+
+def _solve_consistency(L: sp.csr_matrix, defect: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+    """``xi`` (n, d) with ``L xi = defect`` in range(L) (shifted LU, iterative refinement)."""
     diag = np.abs(L.diagonal())
     shift = 1e-10 * (diag + diag.max() * (diag == 0))
     lu = spla.splu((L + sp.diags(shift)).tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1,
@@ -196,5 +326,4 @@ def symmetric_gradients(
     xi = np.zeros_like(defect)
     for _ in range(3):  # iterative refinement: recovers the unregularised solution in range(L)
         xi += lu.solve(defect - L @ xi)
-    return _apply_correction(sf.offsets, sf.indices, sf.values, sf.grads, np.ascontiguousarray(nodes, dtype=float),
-                             np.ascontiguousarray(points, dtype=float), minv, np.ascontiguousarray(xi))
+    return xi
