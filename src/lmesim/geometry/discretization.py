@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from scipy import sparse
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
 from lmesim.core.errors import InputError
@@ -135,11 +136,12 @@ class Discretization:
         keep = measures > 1e-12 * scale**d
         if not np.any(keep):
             raise GeometryError("the nodes are degenerate (all simplices have zero measure)")
+        dropped = simplices[~keep]
         simplices, measures = simplices[keep], measures[keep]
         simplices = _orient(nodes, simplices)
         h = characteristic_length(measures, d)
         points = _material_points(nodes, simplices, measures, h, kind, points_per_simplex)
-        boundary = _boundary(nodes, simplices, kind, boundary_points)
+        boundary = _boundary(nodes, simplices, kind, boundary_points, dropped)
         return cls(nodes, simplices, kind, points, boundary, h)
 
 
@@ -198,8 +200,13 @@ def _material_points(nodes, simplices, measures, h, kind, npts) -> MaterialPoint
     return MaterialPoints(x, weight, np.repeat(h, q), host)
 
 
-def _boundary(nodes, simplices, kind, npts) -> BoundaryFacets:
+def _boundary(nodes, simplices, kind, npts, dropped=None) -> BoundaryFacets:
     d = nodes.shape[1]
+    if d > 1:
+        try:
+            bary, w = simplex_rule(d - 1, npts if d == 2 else 3 if npts >= 3 else 1)
+        except ValueError as exc:
+            raise GeometryError(f"boundary_points: {exc}") from None
     local = np.array(_FACE_OF_SIMPLEX[d])  # (d+1, d)
     faces = simplices[:, local].reshape(-1, d)  # (s*(d+1), d), oriented outward
     owner = np.repeat(np.arange(len(simplices)), d + 1)
@@ -227,6 +234,10 @@ def _boundary(nodes, simplices, kind, npts) -> BoundaryFacets:
     normals[~outward] *= -1.0
     if d == 2:
         facets[~outward] = facets[~outward][:, ::-1]
+    if d > 1 and dropped is not None and len(dropped):
+        inside = _facets_inside(nodes, simplices, facets, normals, measures, host, dropped)
+        facets, host, normals, measures = facets[~inside], host[~inside], normals[~inside], measures[~inside]
+        verts = nodes[facets]
     face_id = _group_flat_faces(nodes, normals, verts[:, 0])
     # Boundary quadrature.
     if d == 1:
@@ -234,13 +245,59 @@ def _boundary(nodes, simplices, kind, npts) -> BoundaryFacets:
         qw = np.ones(len(facets))
         qf = np.arange(len(facets))
     else:
-        bary, w = simplex_rule(d - 1, npts if d == 2 else 3 if npts >= 3 else 1)
         qx = np.einsum("qv,fvi->fqi", bary, verts).reshape(-1, d)
         qw = (measures[:, None] * w[None, :]).ravel()
         qf = np.repeat(np.arange(len(facets)), len(w))
     if kind == "axisymmetric":
         qw = qw * 2.0 * np.pi * qx[:, 0]
     return BoundaryFacets(facets, normals, measures, host, face_id, qx, qw, qf)
+
+
+def _rows(a: np.ndarray) -> np.ndarray:
+    """One opaque (void) value per row of an integer array, for set operations on rows."""
+    a = np.ascontiguousarray(a)
+    return a.view(np.dtype((np.void, a.dtype.itemsize * a.shape[1]))).ravel()
+
+
+def _facets_inside(nodes, simplices, facets, normals, measures, host, dropped) -> np.ndarray:
+    """Mask of unmatched facets that lie inside the body, not on its boundary.
+
+    A dropped zero-measure simplex (Qhull's Delaunay triangulation of a regular
+    grid splits each cell of cospherical nodes and leaves flat slivers) leaves the
+    faces it shared with kept simplices unmatched, so they look like boundary
+    although kept material lies just beyond them. Such a facet is recognised by
+    the point a little outside its centroid falling inside a kept simplex that
+    shares a node with it. A face of a sliver lying on the true boundary has
+    nothing beyond it and stays.
+    """
+    n, d = nodes.shape
+    local = np.array(_FACE_OF_SIMPLEX[d])
+    dropped_faces = np.sort(dropped[:, local].reshape(-1, d), axis=1)
+    cand = np.flatnonzero(np.isin(_rows(np.sort(facets, axis=1)), _rows(dropped_faces)))
+    inside = np.zeros(len(facets), dtype=bool)
+    if not cand.size:
+        return inside
+    s = len(simplices)
+    node_simplex = sparse.csr_matrix(
+        (np.ones(simplices.size), (simplices.ravel(), np.repeat(np.arange(s), d + 1))), shape=(n, s)
+    )
+    facet_node = sparse.csr_matrix(
+        (np.ones(cand.size * d), (np.repeat(np.arange(cand.size), d), facets[cand].ravel())),
+        shape=(cand.size, n),
+    )
+    pairs = (facet_node @ node_simplex).tocoo()
+    fi, si = pairs.row, pairs.col
+    other = si != host[cand][fi]
+    fi, si = fi[other], si[other]
+    step = 1e-6 * measures[cand] ** (1.0 / (d - 1))
+    probe = nodes[facets[cand]].mean(axis=1) + step[:, None] * normals[cand]
+    verts = nodes[simplices[si]]  # (k, d+1, d)
+    edges = np.transpose(verts[:, 1:] - verts[:, :1], (0, 2, 1))  # columns: edge vectors
+    lam = np.linalg.solve(edges, (probe[fi] - verts[:, 0])[..., None])[..., 0]
+    lam = np.column_stack([1.0 - lam.sum(axis=1), lam])
+    hit = lam.min(axis=1) > -1e-9
+    inside[cand[np.unique(fi[hit])]] = True
+    return inside
 
 
 def _group_flat_faces(nodes: np.ndarray, normals: np.ndarray, anchor: np.ndarray) -> np.ndarray:

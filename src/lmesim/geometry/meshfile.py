@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 from pathlib import Path
 
-import meshio
 import numpy as np
 
 from lmesim.geometry.discretization import GeometryError
@@ -21,10 +22,19 @@ def read_mesh(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     path = Path(path)
     if not path.is_file():
         raise GeometryError(f"mesh file {path} not found")
+    import meshio  # only when a mesh file is read
+
+    chatter = io.StringIO()
     try:
-        mesh = meshio.read(path)
-    except Exception as exc:  # meshio raises many types for bad files
-        raise GeometryError(f"cannot read mesh file {path}: {exc}") from None
+        # meshio prints its readers' complaints and, when every reader for the
+        # extension gave up, calls sys.exit(1): keep both from reaching the caller.
+        with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter):
+            mesh = meshio.read(path)
+    except (Exception, SystemExit) as exc:  # meshio raises many types for bad files
+        said = [] if isinstance(exc, SystemExit) else [str(exc)]
+        lines = [ln.strip() for text in said + [chatter.getvalue()] for ln in text.splitlines() if ln.strip()]
+        reason = lines[0] if lines else type(exc).__name__
+        raise GeometryError(f"cannot read mesh file {path}: {reason}") from None
     for dim in (3, 2, 1):
         blocks = [c.data for c in mesh.cells if c.type == _SIMPLEX_TYPES[dim]]
         if blocks:
