@@ -1,10 +1,22 @@
 """lmesim: meshfree Local Maximum Entropy thermo-mechanics.
 
 SI units everywhere: metres, seconds, kelvin, pascals, watts, kilograms.
+
+``lmesim.run_case`` and ``lmesim.check_case`` are the API behind ``lmesim run`` and
+``lmesim check``; they are imported on first use, so ``import lmesim.basis`` loads
+neither the application layer nor matplotlib, meshio or tqdm.
 """
+
+from typing import Any
 
 __version__ = "0.1.0"
 
-from lmesim.app.runner import check_case, run_case  # noqa: E402
-
 __all__ = ["__version__", "check_case", "run_case"]
+
+
+def __getattr__(name: str) -> Any:
+    if name in ("run_case", "check_case"):
+        from lmesim.app import runner
+
+        return getattr(runner, name)
+    raise AttributeError(f"module 'lmesim' has no attribute {name!r}")

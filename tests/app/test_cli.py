@@ -82,8 +82,10 @@ BAD_CASES = {
     "zero gamma": (PLATE.replace("gamma = 1.8", "gamma = 0.0"), "gamma = 0.0 must be > 0"),
     "probe outside": (PLATE.replace("point = [0.05, 0.05]", "point = [0.5, 0.05]"),
                       "'mid' point [0.5, 0.05] m lies outside the body"),
-    "missing mesh": (PLATE.replace('shape = "rectangle"', 'shape = "mesh"\nfile = "nowhere.msh"'),
-                     "mesh file"),
+    "missing mesh": (PLATE.replace('shape = "rectangle"\norigin_m = [0.0, 0.0]\nsize_m = [0.3, 0.1]\n'
+                                   'divisions = [9, 3]', 'shape = "mesh"\nfile = "nowhere.msh"'), "mesh file"),
+    "divisions with a mesh file": (PLATE.replace('shape = "rectangle"', 'shape = "mesh"\nfile = "a.msh"'),
+                                   "divisions does not apply to shape = 'mesh'"),
     "bad region": (PLATE.replace('region = "x_min"', 'region = "left"'), "unknown region 'left'"),
 }
 
@@ -106,7 +108,8 @@ def test_bad_input_exits_2_with_one_line(tmp_path, capsys, label, command):
 def _mesh_case(tmp_path, points, triangles):
     mesh_path = tmp_path / "body.vtu"
     meshio.write(mesh_path, meshio.Mesh(np.asarray(points, float), [("triangle", np.asarray(triangles))]))
-    return _write(tmp_path, PLATE.replace('shape = "rectangle"', 'shape = "mesh"\nfile = "body.vtu"')
+    return _write(tmp_path, PLATE.replace('shape = "rectangle"\norigin_m = [0.0, 0.0]\nsize_m = [0.3, 0.1]\n'
+                                          'divisions = [9, 3]', 'shape = "mesh"\nfile = "body.vtu"')
                   .replace("point = [0.05, 0.05]", "point = [0.2, 0.2]"))
 
 
@@ -133,7 +136,8 @@ def test_gmsh_mesh_runs(tmp_path):
     pts = np.column_stack([nodes, np.zeros(len(nodes))])
     meshio.write(tmp_path / "plate.msh", meshio.Mesh(pts, [("triangle", tri)]), file_format="gmsh22",
                  binary=False)
-    case = _write(tmp_path, PLATE.replace('shape = "rectangle"', 'shape = "mesh"\nfile = "plate.msh"'))
+    case = _write(tmp_path, PLATE.replace('shape = "rectangle"\norigin_m = [0.0, 0.0]\nsize_m = [0.3, 0.1]\n'
+                                          'divisions = [9, 3]', 'shape = "mesh"\nfile = "plate.msh"'))
     assert main(["run", str(case), "--out", str(tmp_path / "o"), "--no-progress"]) == 0
 
 

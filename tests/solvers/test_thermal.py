@@ -8,7 +8,8 @@ from lmesim.geometry.discretization import Discretization
 from lmesim.geometry.nodesets import rectangle_nodes
 from lmesim.geometry.regions import boundary_point_mask, node_mask
 from lmesim.physics.analytic import slab_step_temperature
-from lmesim.physics.conditions import BoundaryFlux, Convection, NodalValue, time_grid
+from lmesim.physics.conditions import BoundaryFlux, Convection, NodalValue
+from lmesim.solvers.stepping import time_grid
 from lmesim.solvers.thermal import ThermalProblem
 
 LENGTH, DEPTH = 0.30, 0.10

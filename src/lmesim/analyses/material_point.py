@@ -11,23 +11,57 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import time
-from pathlib import Path
-from typing import Any
+from collections.abc import Iterator
+from typing import Any, ClassVar
 
 import numpy as np
 
-from lmesim import __version__
-from lmesim.core.schema import validate_table
-from lmesim.io.case import FLOW_DOMAIN, Case, CaseError, time_value
-from lmesim.io.plots import plot_curves
-from lmesim.io.results import RunDirectory
+from lmesim.analyses.base import Analysis, Step, register
+from lmesim.analyses.material_keys import MATERIAL
+from lmesim.core.case import Case, time_value
+from lmesim.core.errors import CaseError, SolverError
+from lmesim.core.outputs import FieldFrame, PlotRequest
+from lmesim.core.schema import REQUIRED, Key, at_least, in_range, label, one_of, positive, validate_table
 from lmesim.materials.driver import QUANTITIES, History, Loading, run_material_point
 from lmesim.materials.flow_stress import MODEL_KINDS, PARAMETERS
 from lmesim.materials.material import FlowDomain, FlowStress, Material, MaterialError
 from lmesim.materials.presets import preset
 
 log = logging.getLogger(__name__)
+
+FLOW_DOMAIN = {
+    "model": Key(str, REQUIRED, "power_law | norton_hoff | johnson_cook | zerilli_armstrong | linear"),
+    "dissipated_fraction": Key(float, 1.0, "dissipated share of the rate-independent plastic work, [0, 1]",
+                               in_range(0.0, 1.0, closed=True)),
+    "below_K": Key(float, None, "upper end of this temperature domain (all domains but the last), K", positive),
+    "blend_width_K": Key(float, None, "width of the smooth blend into the next domain, K", positive),
+}
+
+LOADING = {
+    "path": Key(str, REQUIRED, "uniaxial_strain_rate | uniaxial_stress | simple_shear",
+                one_of("uniaxial_strain_rate", "uniaxial_stress", "simple_shear")),
+    "strain_rate_1_s": Key((float, dict), None, "true axial strain rate or shear rate, 1/s (number or table)"),
+    "stress_Pa": Key((float, dict), None, "axial Cauchy stress for uniaxial_stress, Pa (number or table)"),
+    "temperature": Key(str, "imposed", "imposed | adiabatic", one_of("imposed", "adiabatic")),
+    "temperature_K": Key((float, dict), 293.15, "imposed temperature history, or the initial one when "
+                         "adiabatic, K (number or table)", positive),
+}
+
+VARIANT = {
+    "name": Key(str, REQUIRED, "variant name, used in history.csv column names", label),
+    "dissipated_fraction": Key(float, None, "override of the dissipated fraction, [0, 1]",
+                               in_range(0.0, 1.0, closed=True)),
+    "strain_rate_1_s": Key((float, dict), None, "override of [loading] strain_rate_1_s"),
+    "stress_Pa": Key((float, dict), None, "override of [loading] stress_Pa"),
+    "temperature": Key(str, None, "override of [loading] temperature", one_of("imposed", "adiabatic")),
+    "temperature_K": Key((float, dict), None, "override of [loading] temperature_K", positive),
+}
+
+TIME = {
+    "end_s": Key(float, REQUIRED, "end time, s", positive),
+    "dt_s": Key(float, REQUIRED, "time step (constant), s, at most end_s", positive),
+    "max_steps": Key(int, 1_000_000, "largest number of time steps accepted", at_least(1)),
+}
 
 _THERMOELASTIC = ("density_kg_m3", "young_Pa", "poisson", "heat_capacity_J_kgK", "conductivity_W_mK",
                   "expansion_1_K", "reference_temperature_K", "modulus_temperature_coefficient_1_K")
@@ -123,78 +157,116 @@ def _loadings(case: Case, src: str) -> list[tuple[str, Loading, float | None]]:
     return out
 
 
-def check_loading(case: Case, src: str) -> None:
-    """Validate [loading], [time] and the variants (raises CaseError)."""
-    _loadings(case, src)
-    tcfg = case["time"]
-    if tcfg["dt_s"] > tcfg["end_s"]:
-        raise CaseError(f"{src}: [time] dt_s = {tcfg['dt_s']} exceeds end_s = {tcfg['end_s']}")
-    if tcfg["end_s"] / tcfg["dt_s"] > 1e6:
-        raise CaseError(f"{src}: [time] end_s / dt_s = {tcfg['end_s'] / tcfg['dt_s']:.3g} steps is more than 1e6")
-    if tcfg["dt_initial_s"] is not None or tcfg["growth"] != 1.0:
-        raise CaseError(f"{src}: [time] a material_point analysis uses constant steps (dt_s only)")
-    if tcfg["capacity_matrix"] != "consistent":
-        raise CaseError(f"{src}: [time] capacity_matrix applies to thermal analyses only")
+@register
+class MaterialPoint(Analysis):
+    """One homogeneous material point driven along a strain, stress or shear path (figures 2.1-2.3).
 
+    Outputs (docs/outputs.md): one history column per quantity of
+    :data:`lmesim.materials.driver.QUANTITIES` (suffixed ``:<variant>``), ``points.pvd``
+    frames, metrics ``final_*``, ``max_T_K``, ``dissipated_J_m3``, ``stored_J_m3`` and the
+    flow-stress self-check ``max_flow_stress_deviation``; plots ``stress_strain.png``,
+    ``temperature_strain.png``, ``strain_time.png``, ``energy_strain.png``.
+    """
 
-def run_point_case(case: Case, out: str | Path) -> dict[str, Any]:
-    """Run every variant and write the run directory; returns the summary."""
-    src = str(case.path)
-    material = build_material(case, src)
-    runs = _loadings(case, src)
-    tcfg = case["time"]
-    started = time.perf_counter()
-    histories: list[tuple[str, History, Material]] = []
-    for name, loading, beta in runs:
-        mat = material
-        if beta is not None:
-            mat = dataclasses.replace(material, flow=dataclasses.replace(material.flow, domains=tuple(
-                dataclasses.replace(d, dissipated_fraction=beta) for d in material.flow.domains)))
-        histories.append((name, run_material_point(mat, loading, tcfg["end_s"], tcfg["dt_s"]), mat))
-    log.info("material_point %s: %d run(s) in %.2f s", case.name, len(runs), time.perf_counter() - started)
-    suffix = [f":{n}" if n else "" for n, _, _ in histories]
-    columns = [f"{q}{s}" for s in suffix for q in QUANTITIES]
-    run = RunDirectory(out, columns)
-    n_rows = max(len(h.time_s) for _, h, _ in histories)
-    longest = max((h for _, h, _ in histories), key=lambda h: len(h.time_s))
-    for k in range(n_rows):
-        row = []
-        for _, h, _ in histories:
+    name = "material_point"
+    description = "one homogeneous material point (constitutive update along a load path)"
+    sections: ClassVar = {"loading": LOADING, "time": TIME}
+    required_sections = ("loading", "time")
+    material_keys: ClassVar = tuple(MATERIAL)
+    arrays: ClassVar = {"variant": VARIANT}
+
+    def check(self) -> None:
+        case = self.case
+        self.material = build_material(case, case.src)
+        self.runs = _loadings(case, case.src)
+        from lmesim.analyses.thermal import check_time
+
+        self._n_steps = check_time(case, case["time"])
+
+    def prepare(self, build_basis: bool = True) -> None:
+        self.check()
+
+    def describe(self) -> str:
+        return f"{self.name}, {self.case['loading']['path']}, {max(1, len(self.case.variants))} run(s)"
+
+    @property
+    def total_steps(self) -> int:
+        return self._n_steps
+
+    def steps(self) -> Iterator[Step]:
+        tcfg = self.case["time"]
+        self.histories: list[tuple[str, History, Material]] = []
+        for name, loading, beta in self.runs:
+            mat = self.material
+            if beta is not None:
+                mat = dataclasses.replace(mat, flow=dataclasses.replace(mat.flow, domains=tuple(
+                    dataclasses.replace(d, dissipated_fraction=beta) for d in mat.flow.domains)))
+            self.histories.append((name, run_material_point(mat, loading, tcfg["end_s"], tcfg["dt_s"]), mat))
+        n_rows = max(len(h.time_s) for _, h, _ in self.histories)
+        longest = max((h for _, h, _ in self.histories), key=lambda h: len(h.time_s))
+        for k in range(n_rows):
+            yield Step(k, float(longest.time_s[k]), k)
+        failed = [(n, h) for n, h, _ in self.histories if h.status != "completed"]
+        if failed:
+            raise SolverError("; ".join(f"{n or self.case.name}: {h.message}" for n, h in failed))
+
+    def _suffixes(self) -> list[str]:
+        names = [v["name"] for v in self.case.variants] or [""]
+        return [f":{n}" if n else "" for n in names]
+
+    def history_columns(self) -> list[str]:
+        return [f"{q}{s}" for s in self._suffixes() for q in QUANTITIES]
+
+    def history_row(self, step: Step) -> list[float]:
+        k = step.state
+        row: list[float] = []
+        for _, h, _ in self.histories:
             row += [h[q][k] if k < len(h.time_s) else np.nan for q in QUANTITIES]
-        run.record(float(longest.time_s[k]), row)
-    every = case["output"]["field_every"] or max(1, (n_rows - 1) // 20)
-    for k in list(range(0, n_rows, every)) + ([n_rows - 1] if (n_rows - 1) % every else []):
-        x = np.zeros((len(histories), 3))
-        x[:, 0] = np.arange(len(histories))
-        data = {q: np.array([h[q][min(k, len(h.time_s) - 1)] for _, h, _ in histories]) for q in QUANTITIES}
-        run.write_points(float(longest.time_s[k]), x, data)
-    metrics: dict[str, float] = {}
-    for (_name, h, mat), s in zip(histories, suffix, strict=True):
-        # self-check: |tau_Mises / J_th / sigma_y(p, pdot, T) - 1| once p > 1 % (the first plastic
-        # steps carry the one-step lag of the hardening in the rate term, see docs/materials.md)
-        plastic = (h["p"] > 0.01) & (h["pdot_1_s"] > 0.0)
-        dev = np.abs(h["mises_kirchhoff_Pa"][plastic] / h["thermal_dilatation"][plastic] / mat.flow.flow_stress(
-            h["p"][plastic], h["pdot_1_s"][plastic], h["T_K"][plastic]) - 1.0)
-        metrics.update({f"final_strain{s}": float(h["strain"][-1]), f"final_stress_xx_Pa{s}": float(
-            h["stress_xx_Pa"][-1]), f"final_stress_xy_Pa{s}": float(h["stress_xy_Pa"][-1]),
-            f"final_p{s}": float(h["p"][-1]), f"final_T_K{s}": float(h["T_K"][-1]),
-            f"max_T_K{s}": float(h["T_K"].max()), f"dissipated_J_m3{s}": float(h["dissipated_J_m3"][-1]),
-            f"stored_J_m3{s}": float(h["stored_J_m3"][-1]),
-            f"max_flow_stress_deviation{s}": float(dev.max()) if dev.size else 0.0})
-    if case["output"]["plots"]:
-        _plots(run, case, histories)
-    failed = [(n, h) for n, h, _ in histories if h.status != "completed"]
-    status = "failed" if failed else "completed"
-    message = "; ".join(f"{n or case.name}: {h.message}" for n, h in failed)
-    summary = {"case": case.name, "analysis": case.analysis, "case_file": src, "lmesim_version": __version__,
-               "material": material.name, "material_source": material.source, "path": case["loading"]["path"],
-               "variants": [n for n, _, _ in histories if n], "steps": int(n_rows - 1),
-               "end_time_s": float(longest.time_s[-1]) if not failed else None, "metrics": metrics,
-               "message": message}
-    return run.finish(status, summary)
+        return row
+
+    def frame(self, step: Step) -> FieldFrame:
+        k = step.state
+        x = np.zeros((len(self.histories), 3))
+        x[:, 0] = np.arange(len(self.histories))
+        data = {q: np.array([h[q][min(k, len(h.time_s) - 1)] for _, h, _ in self.histories]) for q in QUANTITIES}
+        return FieldFrame(step.time_s, x, data)
+
+    def metrics(self, last: Step | None) -> dict[str, float]:
+        metrics: dict[str, float] = {}
+        for (_name, h, mat), s in zip(getattr(self, "histories", []), self._suffixes(), strict=False):
+            if len(h.time_s) == 0:
+                continue
+            # self-check: |tau_Mises / J_th / sigma_y(p, pdot, T) - 1| once p > 1 % (the first plastic
+            # steps carry the one-step lag of the hardening in the rate term, see docs/materials.md)
+            plastic = (h["p"] > 0.01) & (h["pdot_1_s"] > 0.0)
+            dev = np.abs(h["mises_kirchhoff_Pa"][plastic] / h["thermal_dilatation"][plastic] / mat.flow.flow_stress(
+                h["p"][plastic], h["pdot_1_s"][plastic], h["T_K"][plastic]) - 1.0)
+            metrics.update({f"final_strain{s}": float(h["strain"][-1]), f"final_stress_xx_Pa{s}": float(
+                h["stress_xx_Pa"][-1]), f"final_stress_xy_Pa{s}": float(h["stress_xy_Pa"][-1]),
+                f"final_p{s}": float(h["p"][-1]), f"final_T_K{s}": float(h["T_K"][-1]),
+                f"max_T_K{s}": float(h["T_K"].max()), f"dissipated_J_m3{s}": float(h["dissipated_J_m3"][-1]),
+                f"stored_J_m3{s}": float(h["stored_J_m3"][-1]),
+                f"max_flow_stress_deviation{s}": float(dev.max()) if dev.size else 0.0})
+        return metrics
+
+    def summary_info(self) -> dict[str, Any]:
+        return {"material": self.material.name, "material_source": self.material.source,
+                "path": self.case["loading"]["path"], "variants": [v["name"] for v in self.case.variants]}
+
+    def plots(self, history: Any, last: Step | None) -> list[PlotRequest]:
+        return _plots(self.case, getattr(self, "histories", []))
 
 
-def _plots(run: RunDirectory, case: Case, histories: list[tuple[str, History, Material]]) -> None:
+def _plots(case: Case, histories: list[tuple[str, History, Material]]) -> list[PlotRequest]:
+    """The four material-point plots, as requests for the writer."""
+    out: list[PlotRequest] = []
+    if not histories:
+        return out
+
+    def plot_curves(filename, curves, references, xlabel, ylabel, title) -> None:
+        out.append(PlotRequest(filename, "curves", {"curves": curves, "references": references, "xlabel": xlabel,
+                                                    "ylabel": ylabel, "title": title}))
+
     shear = case["loading"]["path"] == "simple_shear"
     comp = "stress_xy_Pa" if shear else "stress_xx_Pa"
     xlabel = "shear strain gamma [-]" if shear else "true axial strain [-]"
@@ -209,12 +281,12 @@ def _plots(run: RunDirectory, case: Case, histories: list[tuple[str, History, Ma
                / (np.sqrt(3) if shear else 1.0))
         flow.append((f"{lab}: {'sigma_y / sqrt 3' if shear else 'sigma_y'} of the law", h["strain"][on],
                      law[on] / 1e6))
-    plot_curves(run.plots / "stress_strain.png", curves, flow, xlabel, f"Cauchy {comp[:-3]} [MPa]",
+    plot_curves("stress_strain.png", curves, flow, xlabel, f"Cauchy {comp[:-3]} [MPa]",
                 f"{case.name}: stress")
-    plot_curves(run.plots / "temperature_strain.png",
+    plot_curves("temperature_strain.png",
                 [(lab, h["strain"], h["T_K"]) for lab, (_, h, _) in zip(label, histories, strict=True)], [],
                 xlabel, "temperature [K]", f"{case.name}: temperature")
-    plot_curves(run.plots / "strain_time.png",
+    plot_curves("strain_time.png",
                 [(f"{lab}: {'gamma' if shear else 'strain'}", h.time_s, h["strain"])
                  for lab, (_, h, _) in zip(label, histories, strict=True)]
                 + [(f"{lab}: p", h.time_s, h["p"]) for lab, (_, h, _) in zip(label, histories, strict=True)],
@@ -223,5 +295,6 @@ def _plots(run: RunDirectory, case: Case, histories: list[tuple[str, History, Ma
     for lab, (_, h, _) in zip(label, histories, strict=True):
         energy += [(f"dissipated energy, run {lab!r}", h["strain"], h["dissipated_J_m3"] / 1e6),
                    (f"stored energy W^p, run {lab!r}", h["strain"], h["stored_J_m3"] / 1e6)]
-    plot_curves(run.plots / "energy_strain.png", energy, [], xlabel, "energy per volume [MJ/m^3]",
+    plot_curves("energy_strain.png", energy, [], xlabel, "energy per volume [MJ/m^3]",
                 f"{case.name}: dissipated and stored plastic energy")
+    return out

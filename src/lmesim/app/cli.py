@@ -1,7 +1,9 @@
-"""Command line: ``lmesim run``, ``lmesim check``, ``lmesim cases``.
+"""Command line: ``lmesim run``, ``lmesim check``, ``lmesim cases``, ``lmesim materials``.
 
-Exit codes: 0 success; 1 the solver failed (results so far are kept, the
-summary says where and when); 2 bad input (one line on stderr, nothing written).
+Exit codes: 0 success; 1 the solver failed (results so far are kept, ``summary.json``
+says ``failed`` and where and when); 2 bad input (one line on stderr, nothing written);
+130 interrupted by Ctrl-C or SIGTERM (results so far are kept, ``summary.json`` says
+``interrupted``).
 """
 
 from __future__ import annotations
@@ -14,15 +16,17 @@ from lmesim import __version__
 
 log = logging.getLogger("lmesim")
 
+EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="lmesim", description="Meshfree LME thermo-mechanics (SI units).")
     p.add_argument("--version", action="version", version=f"lmesim {__version__}")
-    p.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    p.add_argument("-v", "--verbose", action="store_true", help="debug logging of lmesim (not of its libraries)")
     sub = p.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run a case file (or a shipped example by name)")
     run.add_argument("case", help="CASE.toml or the name of a shipped example")
-    run.add_argument("--out", required=True, help="run directory to write")
+    run.add_argument("--out", required=True, help="run directory to write (new, empty, or an earlier run's)")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     chk = sub.add_parser("check", help="validate a case file without running it")
     chk.add_argument("case")
@@ -31,12 +35,30 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _logging(verbose: bool) -> None:
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
+    root = logging.getLogger("lmesim")
+    root.handlers[:] = [handler]
+    root.setLevel(logging.DEBUG if verbose else logging.INFO)
+    root.propagate = False
+    for noisy in ("numba", "matplotlib", "PIL"):
+        logging.getLogger(noisy).setLevel(logging.WARNING)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
-                        format="%(levelname)s %(name)s: %(message)s")
+    _logging(args.verbose)
+    try:
+        return _main(args)
+    except KeyboardInterrupt:
+        sys.stderr.write("lmesim: interrupted\n")
+        return EXIT_INTERRUPTED
+
+
+def _main(args: argparse.Namespace) -> int:
     from lmesim.app.examples import resolve, shipped_cases
-    from lmesim.app.runner import INPUT_ERRORS, check_case, run_case
+    from lmesim.app.runner import INPUT_ERRORS, check_case, describe, run_case
 
     if args.command == "materials":
         from lmesim.materials.presets import PRESETS
@@ -45,32 +67,32 @@ def main(argv: list[str] | None = None) -> int:
             mat = factory()
             laws = " + ".join(d.model for d in mat.flow.domains)
             sys.stdout.write(f"{name:24s} {laws:28s} {mat.source}\n")
-        return 0
+        return EXIT_OK
     if args.command == "cases":
         for name, _path, desc in shipped_cases():
             sys.stdout.write(f"{name:28s} {desc}\n")
-        return 0
+        return EXIT_OK
     try:
         path = resolve(args.case)
         if args.command == "check":
             case = check_case(path)
-            if case.analysis == "material_point":
-                detail = f"{case['loading']['path']}, {max(1, len(case.variants))} run(s)"
-            else:
-                detail = f"{len(case.bcs)} boundary conditions, {len(case.probes)} probes"
-            sys.stdout.write(f"{path}: ok ({case.analysis}, {detail})\n")
-            return 0
+            sys.stdout.write(f"{path}: ok ({describe(case)})\n")
+            return EXIT_OK
+        log.debug("running %s into %s", path, args.out)
         summary = run_case(path, args.out, progress=not args.no_progress)
     except INPUT_ERRORS as exc:
         sys.stderr.write(f"lmesim: error: {exc}\n")
-        return 2
+        return EXIT_INPUT
+    if summary["status"] == "interrupted":
+        sys.stderr.write(f"lmesim: {summary['case']} interrupted: {summary.get('message', '')}\n")
+        return EXIT_INTERRUPTED
     if summary["status"] != "completed":
         sys.stderr.write(f"lmesim: {summary['case']} failed: {summary.get('message', '')}\n")
-        return 1
-    metrics = ", ".join(f"{k} = {v:.6g}" for k, v in summary.get("metrics", {}).items())
+        return EXIT_FAILED
+    metrics = ", ".join(f"{k} = {v:.6g}" for k, v in summary.get("metrics", {}).items() if v is not None)
     sys.stdout.write(f"{summary['case']}: completed in {summary['wall_time_s']:.2f} s, "
                      f"{summary['steps']} steps -> {args.out}\n  {metrics}\n")
-    return 0
+    return EXIT_OK
 
 
 if __name__ == "__main__":  # pragma: no cover

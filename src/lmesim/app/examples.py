@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import difflib
 import os
 import tomllib
 from importlib import resources
 from pathlib import Path
+
+from lmesim.core.errors import CaseError
 
 
 def examples_dir() -> Path:
@@ -33,9 +36,21 @@ def shipped_cases() -> list[tuple[str, Path, str]]:
 
 
 def resolve(name_or_path: str) -> Path:
-    """A case file path, or the shipped example of that name."""
+    """A case file path, or the shipped example of that name.
+
+    Raises
+    ------
+    CaseError
+        for a name that is neither an existing file nor a shipped example (with the
+        closest shipped names as a suggestion).
+    """
     path = Path(name_or_path)
-    if path.suffix == ".toml" or path.exists():
+    if path.suffix == ".toml" or path.exists() or "/" in name_or_path:
         return path
     candidate = examples_dir() / f"{name_or_path}.toml"
-    return candidate if candidate.exists() else path
+    if candidate.exists():
+        return candidate
+    names = [n for n, _, _ in shipped_cases()]
+    close = difflib.get_close_matches(name_or_path, names, n=3, cutoff=0.5)
+    hint = f" (did you mean {', '.join(close)}?)" if close else " (lmesim cases lists the shipped examples)"
+    raise CaseError(f"{name_or_path}: no such case file or shipped example{hint}")

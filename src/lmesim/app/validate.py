@@ -31,8 +31,9 @@ from lmesim.physics.analytic import (  # noqa: E402
     lame_cylinder,
     slab_step_temperature,
 )
-from lmesim.physics.conditions import NodalValue, Traction, time_grid  # noqa: E402
+from lmesim.physics.conditions import NodalValue, Traction  # noqa
 from lmesim.solvers.elastic import ElasticProblem  # noqa: E402
+from lmesim.solvers.stepping import time_grid  # noqa: E402
 from lmesim.solvers.thermal import ThermalProblem  # noqa: E402
 
 log = logging.getLogger(__name__)

@@ -9,13 +9,15 @@ key and the bad value. Keys carry their SI unit in their name
 from __future__ import annotations
 
 import difflib
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from lmesim.core.errors import CaseError
 
-__all__ = ["REQUIRED", "CaseError", "Key", "in_range", "non_negative", "one_of", "positive", "validate_table"]
+__all__ = ["REQUIRED", "CaseError", "Key", "at_least", "in_range", "label", "non_negative", "one_of", "positive",
+           "validate_table"]
 
 
 @dataclass(frozen=True)
@@ -55,17 +57,55 @@ def one_of(*choices: str) -> Callable[[Any], str | None]:
 
 def in_range(lo: float, hi: float, closed: bool = False) -> Callable[[Any], str | None]:
     def check(v: Any) -> str | None:
-        ok = lo <= v <= hi if closed else lo < v < hi
+        ok = _all(v, (lambda x: lo <= x <= hi) if closed else (lambda x: lo < x < hi))
         return None if ok else f"must be in {'[' if closed else '('}{lo}, {hi}{']' if closed else ')'}"
     return check
+
+
+def at_least(lo: float) -> Callable[[Any], str | None]:
+    def check(v: Any) -> str | None:
+        return None if _all(v, lambda x: x >= lo) else f"must be >= {lo:g}"
+    return check
+
+
+def label(v: Any) -> str | None:
+    """A name used in file contents and column names: non-empty, printable, no commas or colons."""
+    if not isinstance(v, str):
+        return None
+    if not v.strip():
+        return "must not be empty"
+    if not v.isprintable() or any(c in v for c in ',:"'):
+        return "must be printable text without commas, colons or quotes (it names history.csv columns)"
+    if len(v) > 80:
+        return "must be at most 80 characters"
+    return None
 
 
 def _all(v: Any, pred: Callable[[float], bool]) -> bool:
     if isinstance(v, list):
         return all(_all(x, pred) for x in v)
     if isinstance(v, Mapping):
-        return True  # time tables are checked by their own constructor
+        # a time table {times_s, values}: the check applies to its values (its shape is
+        # checked where it is turned into a TimeFunction)
+        values = v.get("values", [])
+        return not isinstance(values, list) or all(_all(x, pred) for x in values
+                                                    if isinstance(x, int | float) and not isinstance(x, bool))
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        return True  # a wrong type is reported by the type check
     return bool(pred(v))
+
+
+def _non_finite(v: Any) -> bool:
+    """True when a number, or any number inside a list or a time table, is NaN or infinite."""
+    if isinstance(v, bool):
+        return False
+    if isinstance(v, float):
+        return not math.isfinite(v)
+    if isinstance(v, list):
+        return any(_non_finite(x) for x in v)
+    if isinstance(v, Mapping):
+        return any(_non_finite(x) for x in v.values())
+    return False
 
 
 def _type_name(kind: type | tuple[type, ...]) -> str:
@@ -85,14 +125,18 @@ def _matches(value: Any, kind: type | tuple[type, ...]) -> bool:
 
 
 def validate_table(table: Mapping[str, Any], spec: Mapping[str, Key], where: str,
-                   source: str) -> dict[str, Any]:
+                   source: str, not_here: Mapping[str, str] | None = None) -> dict[str, Any]:
     """Check ``table`` against ``spec``; returns a new dict with defaults filled in.
 
-    where : the table's name for messages, e.g. "[material]"; source : the file name
+    where : the table's name for messages, e.g. "[material]"; source : the file name;
+    not_here : {key: reason} for keys that exist elsewhere but do not apply here (an
+    error that says why, rather than "unknown key")
     """
     if not isinstance(table, Mapping):
         raise CaseError(f"{source}: {where} must be a table")
     for key in table:
+        if not_here and key in not_here:
+            raise CaseError(f"{source}: {where} {key} does not apply here: {not_here[key]}")
         if key not in spec:
             hint = difflib.get_close_matches(key, list(spec), n=1, cutoff=0.5)
             extra = f" (did you mean {hint[0]!r}? units are SI and part of the key name)" if hint else (
@@ -108,8 +152,12 @@ def validate_table(table: Mapping[str, Any], spec: Mapping[str, Key], where: str
         value = table[key]
         if not _matches(value, ks.kind):
             raise CaseError(f"{source}: {where} {key} = {value!r} must be {_type_name(ks.kind)} ({ks.doc})")
+        if _non_finite(value):
+            raise CaseError(f"{source}: {where} {key} = {value!r} must be finite (no nan or inf) ({ks.doc})")
         if isinstance(value, int) and not isinstance(value, bool) and ks.kind is float:
             value = float(value)
+        if isinstance(value, str) and value.strip() == "" and ks.default is REQUIRED:
+            raise CaseError(f"{source}: {where} {key} is empty ({ks.doc})")
         if ks.check is not None:
             problem = ks.check(value)
             if problem:

@@ -1,8 +1,16 @@
-"""Run directories: summary.json, history.csv, fields/*.vtu with .pvd series.
+"""Run directories: summary.json, history.csv, fields/*.vtu with .pvd series, plots/*.png.
 
-Names are documented in ``docs/outputs.md`` and kept stable. A run directory
-is complete only when ``summary.json`` exists with ``"status": "completed"``;
-it is written last, and removed first when a directory is reused.
+Names are documented in ``docs/outputs.md`` and kept stable. Rules that protect the
+user's files:
+
+* a run directory is marked by ``.lmesim-run``, a manifest listing every file lmesim
+  wrote there (paths relative to the directory);
+* ``--out`` may name a new or empty directory, or an earlier lmesim run directory: then
+  exactly the files its manifest lists are removed (stale plots and frames of another
+  case included) and nothing else; a non-empty directory without a manifest, or a path
+  that is a file, is refused (:class:`OutputError`, an input error: exit code 2);
+* ``summary.json`` is written last and atomically, and is the first file removed when a
+  directory is reused, so a directory without it is visibly incomplete.
 """
 
 from __future__ import annotations
@@ -15,12 +23,54 @@ from pathlib import Path
 from typing import Any
 from xml.sax.saxutils import quoteattr
 
-import meshio
 import numpy as np
+
+from lmesim.core.errors import InputError
+from lmesim.core.outputs import FieldFrame
 
 log = logging.getLogger(__name__)
 
 _CELL = {1: "line", 2: "triangle", 3: "tetra"}
+MANIFEST = ".lmesim-run"
+
+
+class OutputError(InputError):
+    """The output directory cannot be used (a file, a directory with other files, unwritable)."""
+
+
+def check_output_dir(root: str | Path) -> Path:
+    """Validate ``--out`` before anything runs; returns it as a Path (OutputError if unusable)."""
+    if str(root).strip() == "":
+        raise OutputError("--out is empty: name the run directory to write")
+    path = Path(root)
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"--out {path}: is a file, not a directory")
+    if path.is_dir():
+        entries = [p for p in path.iterdir()]
+        if entries and not (path / MANIFEST).is_file():
+            raise OutputError(f"--out {path}: directory is not empty and is not an lmesim run directory "
+                              f"(no {MANIFEST}); choose a new or empty directory")
+    else:
+        parent = path.parent if str(path.parent) else Path(".")
+        probe = parent
+        while not probe.exists():
+            probe = probe.parent
+        if not probe.is_dir():
+            raise OutputError(f"--out {path}: {probe} is a file, not a directory")
+    return path
+
+
+def _owned_files(root: Path) -> list[Path]:
+    """Files listed in the manifest (only those inside ``root``)."""
+    listed = []
+    for line in (root / MANIFEST).read_text(errors="replace").splitlines():
+        rel = line.strip()
+        if not rel or rel.startswith("#"):
+            continue
+        candidate = (root / rel).resolve()
+        if root.resolve() in candidate.parents:
+            listed.append(candidate)
+    return listed
 
 
 class RunDirectory:
@@ -28,80 +78,106 @@ class RunDirectory:
 
     Parameters
     ----------
-    root : the output directory (created)
+    root : the output directory (checked with :func:`check_output_dir`, then created)
     columns : history.csv column names after ``time_s``
     """
 
     def __init__(self, root: str | Path, columns: list[str]):
-        self.root = Path(root)
+        self.root = check_output_dir(root)
         self.root.mkdir(parents=True, exist_ok=True)
-        (self.root / "summary.json").unlink(missing_ok=True)
+        if (self.root / MANIFEST).is_file():
+            (self.root / "summary.json").unlink(missing_ok=True)
+            for path in _owned_files(self.root):
+                if path.is_file():
+                    path.unlink()
+        self._written: list[str] = []
+        self._manifest = open(self.root / MANIFEST, "w")  # noqa: SIM115
+        self._manifest.write("# files written by lmesim; reusing this directory removes them\n")
+        self._manifest.flush()
         self.fields = self.root / "fields"
         self.plots = self.root / "plots"
         self.fields.mkdir(exist_ok=True)
         self.plots.mkdir(exist_ok=True)
-        for stale in list(self.fields.glob("*.vtu")) + list(self.fields.glob("*.pvd")):
-            stale.unlink()
         self.columns = ["time_s", *columns]
+        self._own("history.csv")
         self._history = open(self.root / "history.csv", "w", newline="")  # noqa: SIM115
         self._csv = csv.writer(self._history)
         self._csv.writerow(self.columns)
+        self._history.flush()
         self.rows: list[list[float]] = []
         self._frames: dict[str, list[tuple[float, str]]] = {"nodes": [], "points": []}
         self.started = time.perf_counter()
+        self._last_flush = time.perf_counter()
+
+    def _own(self, rel: str) -> None:
+        """Record a file in the manifest before writing it (so an interrupted write is still owned)."""
+        if rel not in self._written:
+            self._written.append(rel)
+            self._manifest.write(rel + "\n")
+            self._manifest.flush()
 
     def record(self, t: float, values: list[float]) -> None:
-        """Append one history row (time in s, then one value per column)."""
+        """Append one history row (time in s, then one value per column); flushed at most once a second."""
         row = [float(t), *(float(v) for v in values)]
         self.rows.append(row)
         self._csv.writerow([f"{v:.10g}" for v in row])
-        self._history.flush()
+        now = time.perf_counter()
+        if now - self._last_flush > 1.0:
+            self._history.flush()
+            self._last_flush = now
 
     def history(self) -> np.ndarray:
         """(rows, columns) history recorded so far."""
         return np.asarray(self.rows, dtype=float).reshape(-1, len(self.columns))
 
-    def write_fields(self, t: float, nodes: np.ndarray, simplices: np.ndarray,
-                     node_data: dict[str, np.ndarray], points: np.ndarray,
-                     point_data: dict[str, np.ndarray]) -> None:
-        """One frame: nodes (with the triangulation) and material points, as VTU."""
-        index = len(self._frames["nodes"])
-        dim = nodes.shape[1]
-        pad = np.zeros((nodes.shape[0], 3 - dim))
-        name = f"nodes_{index:05d}.vtu"
-        meshio.write(self.fields / name,
-                     meshio.Mesh(np.hstack([nodes, pad]), [(_CELL[dim], simplices)],
-                                 point_data=_vtk_arrays(node_data)))
-        self._frames["nodes"].append((t, name))
-        pname = f"points_{index:05d}.vtu"
-        ppad = np.zeros((points.shape[0], 3 - dim))
-        meshio.write(self.fields / pname,
-                     meshio.Mesh(np.hstack([points, ppad]),
-                                 [("vertex", np.arange(points.shape[0])[:, None])],
-                                 point_data=_vtk_arrays(point_data)))
-        self._frames["points"].append((t, pname))
-        for series, frames in self._frames.items():
-            _write_pvd(self.fields / f"{series}.pvd", frames)
+    def write_frame(self, frame: FieldFrame) -> None:
+        """One frame: nodes with the triangulation (when given) and material points, as VTU."""
+        import meshio
 
-    def write_points(self, t: float, points: np.ndarray, point_data: dict[str, np.ndarray]) -> None:
-        """One frame of material points only (no nodes: the homogeneous material-point analysis)."""
         index = len(self._frames["points"])
+        dim = frame.points.shape[1]
+        if frame.nodes is not None:
+            nodes = frame.nodes
+            name = f"nodes_{index:05d}.vtu"
+            self._own(f"fields/{name}")
+            meshio.write(self.fields / name, meshio.Mesh(_pad3(nodes), [(_CELL[nodes.shape[1]], frame.simplices)],
+                                                         point_data=_vtk_arrays(frame.node_data)))
+            self._frames["nodes"].append((frame.time_s, name))
         pname = f"points_{index:05d}.vtu"
-        pad = np.zeros((points.shape[0], 3 - points.shape[1]))
+        self._own(f"fields/{pname}")
         meshio.write(self.fields / pname,
-                     meshio.Mesh(np.hstack([points, pad]), [("vertex", np.arange(points.shape[0])[:, None])],
-                                 point_data=_vtk_arrays(point_data)))
-        self._frames["points"].append((t, pname))
-        _write_pvd(self.fields / "points.pvd", self._frames["points"])
+                     meshio.Mesh(_pad3(frame.points) if dim < 3 else frame.points,
+                                 [("vertex", np.arange(frame.points.shape[0])[:, None])],
+                                 point_data=_vtk_arrays(frame.point_data)))
+        self._frames["points"].append((frame.time_s, pname))
+        for series, frames in self._frames.items():
+            if frames:
+                self._own(f"fields/{series}.pvd")
+                _write_pvd(self.fields / f"{series}.pvd", frames)
+
+    @property
+    def n_frames(self) -> int:
+        return len(self._frames["points"])
+
+    def plot_path(self, filename: str) -> Path:
+        """Where to draw a plot (recorded in the manifest)."""
+        self._own(f"plots/{filename}")
+        return self.plots / filename
 
     def finish(self, status: str, summary: dict[str, Any]) -> dict[str, Any]:
-        """Close the history and write summary.json (last). Returns the summary."""
+        """Close the history and write summary.json (last, atomically). Returns the summary."""
         self._history.close()
         out = {"status": status, "wall_time_s": round(time.perf_counter() - self.started, 3), **summary}
+        self._own("summary.json")
+        self._manifest.close()
         tmp = self.root / "summary.json.tmp"
-        tmp.write_text(json.dumps(out, indent=2, default=_json_default) + "\n")
+        tmp.write_text(json.dumps(out, indent=2, default=_json_default, allow_nan=True) + "\n")
         tmp.replace(self.root / "summary.json")
         return out
+
+
+def _pad3(x: np.ndarray) -> np.ndarray:
+    return np.hstack([x, np.zeros((x.shape[0], 3 - x.shape[1]))])
 
 
 def _vtk_arrays(data: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -133,4 +209,6 @@ def _json_default(obj: Any) -> Any:
         return obj.tolist()
     if isinstance(obj, Path):
         return str(obj)
+    if isinstance(obj, set):
+        return sorted(obj)
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")

@@ -15,8 +15,7 @@ import numpy as np
 
 from lmesim.core.timefunctions import TimeFunction, Value, evaluate
 
-__all__ = ["BoundaryFlux", "Convection", "NodalValue", "TimeFunction", "Traction", "Value", "evaluate",
-           "time_grid"]
+__all__ = ["BoundaryFlux", "Convection", "NodalValue", "TimeFunction", "Traction", "Value", "evaluate"]
 
 
 @dataclass
@@ -54,25 +53,3 @@ class Traction:
 
     points: np.ndarray
     components: Sequence[Value]
-
-
-def time_grid(end: float, dt: float, dt_initial: float | None = None, growth: float = 1.0,
-              start: float = 0.0) -> np.ndarray:
-    """Time instants from ``start`` to ``end`` (s).
-
-    Steps start at ``dt_initial`` (default ``dt``) and grow by the factor
-    ``growth`` up to ``dt``; the last step is shortened to land on ``end``.
-    Graded steps resolve the initial jump of a suddenly imposed temperature.
-    """
-    if not end > start:
-        raise ValueError(f"end time {end} must exceed the start time {start}")
-    if not dt > 0 or (dt_initial is not None and not dt_initial > 0):
-        raise ValueError("time steps must be positive")
-    if growth < 1.0:
-        raise ValueError(f"growth must be >= 1, got {growth}")
-    step = dt if dt_initial is None else min(dt_initial, dt)
-    times = [start]
-    while times[-1] < end - 1e-12 * (end - start):
-        times.append(min(times[-1] + step, end))
-        step = min(step * growth, dt)
-    return np.asarray(times)

@@ -1,0 +1,132 @@
+"""What every analysis declares, and the registry the loader and the runner use.
+
+An analysis is one module with one :class:`Analysis` subclass. It declares
+
+* its case-file sections (beyond ``[case]`` and ``[output]``, which all share), the
+  ``[material]`` keys it uses and the ``[[bc]]`` types it accepts, so that the loader
+  validates a file against exactly what the analysis reads and refuses the rest;
+* :meth:`Analysis.check`: the checks that need no heavy work (``lmesim check``);
+* :meth:`Analysis.prepare`: everything else that can fail on bad input (geometry,
+  basis, probes), before any output exists;
+* :meth:`Analysis.steps`: the computation, as a generator of :class:`Step` (step 0 is
+  the initial state), so that the generic runner records, writes frames, shows
+  progress and stops cleanly between steps;
+* its outputs: history columns and rows, field frames, metrics and plot requests.
+
+The runner (:mod:`lmesim.app.runner`) knows nothing else about an analysis.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+from lmesim.core.case import Case
+from lmesim.core.outputs import FieldFrame, PlotRequest
+from lmesim.core.schema import Key
+
+
+@dataclass
+class Step:
+    """One completed step: ``index`` (0 = initial state), time ``time_s`` (s) and the analysis's state."""
+
+    index: int
+    time_s: float
+    state: Any
+
+
+class Analysis:
+    """Base class of the analyses; see the module docstring for the contract.
+
+    Class attributes
+    ----------------
+    name : the ``[case] analysis`` value
+    description : one line for ``docs/cases.md`` and messages
+    sections : {section: {key: Key}} the sections this analysis reads
+    required_sections : sections that must be present in the file
+    material_keys : the ``[material]`` keys it uses (others given in a file are refused)
+    bc_types : {type: {key: Key}} accepted ``[[bc]]`` types (empty: no [[bc]])
+    arrays : accepted arrays of tables besides ``bc`` (``probe``, ``variant``)
+    """
+
+    name: ClassVar[str] = ""
+    description: ClassVar[str] = ""
+    sections: ClassVar[dict[str, dict[str, Key]]] = {}
+    required_sections: ClassVar[tuple[str, ...]] = ()
+    material_keys: ClassVar[tuple[str, ...]] = ()
+    bc_types: ClassVar[dict[str, dict[str, Key]]] = {}
+    arrays: ClassVar[dict[str, dict[str, Key]]] = {}
+
+    def __init__(self, case: Case):
+        self.case = case
+
+    # -- input ---------------------------------------------------------------------------
+    def check(self) -> None:
+        """Checks that need no heavy work; raise CaseError naming the key."""
+
+    def prepare(self, build_basis: bool = True) -> None:
+        """Build everything that can fail on bad input (raise InputError), before any output."""
+
+    def describe(self) -> str:
+        """One line for ``lmesim check``."""
+        return self.name
+
+    # -- computation ---------------------------------------------------------------------
+    @property
+    def total_steps(self) -> int:
+        """Number of steps after the initial state (for the progress bar)."""
+        return 0
+
+    def steps(self) -> Iterator[Step]:
+        """The computation: yields the initial state (index 0), then each step.
+
+        Raises SolverError when a step fails; the steps yielded so far are kept.
+        """
+        raise NotImplementedError
+
+    # -- outputs -------------------------------------------------------------------------
+    def history_columns(self) -> list[str]:
+        """history.csv columns after ``time_s`` (docs/outputs.md)."""
+        return []
+
+    def history_row(self, step: Step) -> list[float]:
+        """One value per history column at this step."""
+        return []
+
+    def frame_due(self, step: Step) -> bool:
+        """Whether this step gets a field frame (the last step always gets one)."""
+        every = self.case["output"]["field_every"] or max(1, self.total_steps // 20)
+        return step.index % every == 0 or step.index == self.total_steps
+
+    def frame(self, step: Step) -> FieldFrame | None:
+        """Field frame at this step (None: this analysis writes no fields)."""
+        return None
+
+    def metrics(self, last: Step | None) -> dict[str, float]:
+        """Named metrics for summary.json, from the last completed step."""
+        return {}
+
+    def plots(self, history: Any, last: Step | None) -> list[PlotRequest]:
+        """PNG plots from the history (rows, columns) and the last step."""
+        return []
+
+    def summary_info(self) -> dict[str, Any]:
+        """Analysis-specific entries of summary.json (sizes, options)."""
+        return {}
+
+
+_REGISTRY: dict[str, type[Analysis]] = {}
+
+
+def register(cls: type[Analysis]) -> type[Analysis]:
+    """Class decorator: make an analysis known to the loader and the runner."""
+    _REGISTRY[cls.name] = cls
+    return cls
+
+
+def analyses() -> dict[str, type[Analysis]]:
+    """{name: class} of every analysis (imports the shipped ones on first use)."""
+    if not _REGISTRY:
+        from lmesim.analyses import elastic, material_point, thermal  # noqa: F401
+    return dict(_REGISTRY)

@@ -1,0 +1,274 @@
+"""What the analyses on a node set share: geometry, basis, probes, regions, field output.
+
+:class:`MeshAnalysis` builds, in :meth:`MeshAnalysis.prepare`, everything that can fail
+on bad input: the node set (with a size estimate refused beyond ``[geometry] max_nodes``
+before anything is allocated), the discretisation, the LME basis at the material points,
+at the probes and at the nodes (nodal output), and the boundary-condition regions.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+import numpy as np
+
+from lmesim.analyses.base import Analysis
+from lmesim.basis.body import BodyBasis, locate
+from lmesim.basis.lme import ShapeFunctions
+from lmesim.core.errors import InputError
+from lmesim.core.schema import REQUIRED, Key, at_least, in_range, label, non_negative, one_of, positive
+from lmesim.geometry.discretization import Discretization
+from lmesim.geometry.meshfile import read_mesh
+from lmesim.geometry.nodesets import grid_nodes, rz_section_nodes
+from lmesim.geometry.quadrature import SUPPORTED_POINTS
+from lmesim.geometry.regions import boundary_point_mask, node_mask
+
+SHAPES = ("segment", "rectangle", "box", "rz_section", "mesh")
+
+#: Default of ``[geometry] max_nodes``: larger node sets are refused unless the case raises it.
+DEFAULT_MAX_NODES = 1_000_000
+
+GEOMETRY = {
+    "shape": Key(str, REQUIRED, "segment | rectangle | box | rz_section | mesh", one_of(*SHAPES)),
+    "kind": Key(str, "planar", "planar | axisymmetric (rz_section is always axisymmetric)",
+                one_of("planar", "axisymmetric")),
+    "origin_m": Key(list, None, "lower corner, m"),
+    "size_m": Key(list, None, "edge lengths, m", positive),
+    "divisions": Key(list, None, "intervals per direction (integers >= 1)", positive),
+    "r_inner_m": Key(float, 0.0, "inner radius of an rz_section, m (0: solid bar)", non_negative),
+    "r_outer_m": Key(float, None, "outer radius of an rz_section, m", positive),
+    "z0_m": Key(float, 0.0, "lower end of an rz_section, m"),
+    "length_m": Key(float, None, "axial length of an rz_section, m", positive),
+    "perturbation": Key(float, 0.0, "random node offset as a fraction of the spacing, [0, 0.5)",
+                        in_range(0.0, 0.5 - 1e-12, closed=True)),
+    "seed": Key(int, 0, "random seed of the perturbation (integer >= 0)", non_negative),
+    "file": Key(str, None, "mesh file (Gmsh .msh or any meshio format), relative to the case file"),
+    "points_per_simplex": Key(int, 3, "material points per simplex: 1, 2, 3, 4 (1D); 1, 3, 4, 6 (2D); 1, 4 (3D)"),
+    "max_nodes": Key(int, DEFAULT_MAX_NODES, "largest node set accepted (a guard against typos in divisions)",
+                     at_least(1)),
+}
+
+#: geometry keys each shape reads (besides shape, kind, points_per_simplex, max_nodes)
+_SHAPE_KEYS = {
+    "segment": ("origin_m", "size_m", "divisions", "perturbation", "seed"),
+    "rectangle": ("origin_m", "size_m", "divisions", "perturbation", "seed"),
+    "box": ("origin_m", "size_m", "divisions", "perturbation", "seed"),
+    "rz_section": ("r_inner_m", "r_outer_m", "z0_m", "length_m", "divisions", "perturbation", "seed"),
+    "mesh": ("file",),
+}
+_SHAPE_NEEDS = {"segment": ("size_m", "divisions"), "rectangle": ("size_m", "divisions"),
+                "box": ("size_m", "divisions"), "rz_section": ("r_outer_m", "length_m", "divisions"),
+                "mesh": ("file",)}
+_SHAPE_DIM = {"segment": 1, "rectangle": 2, "box": 3, "rz_section": 2}
+
+
+def _correction(v: Any) -> str | None:
+    return None if isinstance(v, bool) or v == "symmetric" else 'must be true, false or "symmetric"'
+
+
+BASIS = {
+    "gamma": Key(float, 1.8, "LME locality parameter gamma = beta h^2 (dimensionless, > 0)", positive),
+    "support_tol": Key(float, 1e-10, "support truncation TOL: neighbours within h sqrt(-ln TOL/gamma)",
+                       in_range(0.0, 1.0)),
+    "newton_tol": Key(float, 1e-14, "tolerance on the dimensionless LME residual |r|", positive),
+    "gradient_correction": Key((bool, str), "symmetric",
+                               "\"symmetric\" (default: one corrected gradient on both sides, symmetric "
+                               "stiffness, conserving) | true (test-side, Petrov-Galerkin; see docs/basis.md) "
+                               "| false (none)", _correction),
+}
+
+PROBE = {
+    "name": Key(str, REQUIRED, "probe name, used in history.csv column names", label),
+    "point": Key(list, REQUIRED, "reference coordinates, m"),
+}
+
+REGION = Key((str, dict), REQUIRED, "region: all, x_min, x_max, ... or {box = [[lo...], [hi...]]} (m)")
+
+
+class MeshAnalysis(Analysis):
+    """Base of the analyses on a node set: geometry, basis, probes and regions."""
+
+    sections: ClassVar[dict[str, dict[str, Key]]] = {"geometry": GEOMETRY, "basis": BASIS}
+    required_sections: ClassVar[tuple[str, ...]] = ("geometry",)
+    arrays: ClassVar[dict[str, dict[str, Key]]] = {"probe": PROBE}
+
+    disc: Discretization
+    bb: BodyBasis | None = None
+    probe_sf: ShapeFunctions | None = None
+    node_sf: ShapeFunctions | None = None
+
+    # -- checks --------------------------------------------------------------------------
+    def check(self) -> None:
+        case = self.case
+        g = case["geometry"]
+        shape = g["shape"]
+        given = case.given.get("geometry", set())
+        for key in sorted(given - {"shape", "kind", "points_per_simplex", "max_nodes"} - set(_SHAPE_KEYS[shape])):
+            raise case.error(f"[geometry] {key} does not apply to shape = {shape!r} "
+                             f"(it reads: {', '.join(_SHAPE_KEYS[shape])})")
+        for key in _SHAPE_NEEDS[shape]:
+            if g[key] is None:
+                raise case.error(f"[geometry] shape = {shape!r} needs {key!r} ({GEOMETRY[key].doc})")
+        dim = _SHAPE_DIM.get(shape)
+        if g["origin_m"] is None and dim is not None:
+            g["origin_m"] = [0.0] * dim
+        for key in ("origin_m", "size_m", "divisions"):
+            if dim is not None and g[key] is not None and key in _SHAPE_KEYS[shape]:
+                n_expected = 2 if shape == "rz_section" else dim
+                if key == "origin_m" and shape == "rz_section":
+                    continue
+                if len(g[key]) != n_expected or not all(isinstance(v, int | float) and not isinstance(v, bool)
+                                                        for v in g[key]):
+                    raise case.error(f"[geometry] {key} = {g[key]!r} must be {n_expected} number(s) "
+                                     f"for a {shape}")
+        if g["divisions"] is not None and not all(isinstance(v, int) and not isinstance(v, bool) and v >= 1
+                                                  for v in g["divisions"]):
+            raise case.error(f"[geometry] divisions = {g['divisions']!r} must be integers >= 1")
+        if shape == "rz_section":
+            if "kind" in given and g["kind"] != "axisymmetric":
+                raise case.error("[geometry] kind = 'planar' contradicts shape = 'rz_section' (always axisymmetric)")
+            g["kind"] = "axisymmetric"
+            if g["r_outer_m"] <= g["r_inner_m"]:
+                raise case.error(f"[geometry] r_outer_m = {g['r_outer_m']} must exceed r_inner_m = {g['r_inner_m']}")
+        if g["kind"] == "axisymmetric" and dim not in (None, 2):
+            raise case.error(f"[geometry] kind = 'axisymmetric' needs a 2D (r, z) body, not a {shape}")
+        if dim is not None and g["points_per_simplex"] not in SUPPORTED_POINTS[dim]:
+            raise case.error(f"[geometry] points_per_simplex = {g['points_per_simplex']} is not available in "
+                             f"{dim}D (use {', '.join(map(str, SUPPORTED_POINTS[dim]))})")
+        if shape == "mesh":
+            path = (case.path.parent / g["file"]).resolve()
+            if not g["file"].strip() or not path.is_file():
+                raise case.error(f"[geometry] file = {g['file']!r}: mesh file {path} not found")
+            g["file"] = str(path)
+        else:
+            estimate = math.prod(int(v) + 1 for v in g["divisions"])
+            if estimate > g["max_nodes"]:
+                raise case.error(f"[geometry] divisions = {g['divisions']} make {estimate:.3g} nodes, more than "
+                                 f"max_nodes = {g['max_nodes']} (raise [geometry] max_nodes to run it)")
+        for probe in case.probes:
+            point = probe["point"]
+            if not point or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in point):
+                raise case.error(f"[[probe]] {probe['name']!r} point = {point!r} must be a list of numbers (m)")
+            if dim is not None and len(point) != dim:
+                raise case.error(f"[[probe]] {probe['name']!r} point must have {dim} coordinates")
+
+    # -- building ------------------------------------------------------------------------
+    def _nodes(self) -> tuple[np.ndarray, np.ndarray | None]:
+        g = self.case["geometry"]
+        shape = g["shape"]
+        if shape == "mesh":
+            try:
+                nodes, simplices = read_mesh(g["file"])
+            except InputError as exc:
+                raise self.case.error(f"[geometry] file = {g['file']!r}: {exc}") from None
+            if nodes.shape[0] > g["max_nodes"]:
+                raise self.case.error(f"[geometry] file has {nodes.shape[0]} nodes, more than max_nodes = "
+                                      f"{g['max_nodes']} (raise [geometry] max_nodes to run it)")
+            return nodes, simplices
+        try:
+            if shape == "rz_section":
+                return rz_section_nodes(g["r_inner_m"], g["r_outer_m"], g["z0_m"], g["length_m"],
+                                        g["divisions"], g["perturbation"], g["seed"]), None
+            return grid_nodes(g["origin_m"], g["size_m"], g["divisions"], g["perturbation"], g["seed"]), None
+        except ValueError as exc:
+            raise self.case.error(f"[geometry] {exc}") from None
+
+    def prepare(self, build_basis: bool = True) -> None:
+        case = self.case
+        g = case["geometry"]
+        nodes, simplices = self._nodes()
+        try:
+            self.disc = Discretization.build(nodes, simplices, g["kind"], g["points_per_simplex"])
+        except InputError as exc:
+            raise case.error(f"[geometry] {exc}") from None
+        probe_x = self.probe_points()
+        if len(probe_x):
+            if probe_x.shape[1] != self.disc.dim:
+                raise case.error(f"[[probe]] points must have {self.disc.dim} coordinates")
+            host = locate(self.disc, probe_x)
+            if np.any(host < 0):
+                bad = case.probes[int(np.flatnonzero(host < 0)[0])]
+                raise case.error(f"[[probe]] {bad['name']!r} point {bad['point']} m lies outside the body")
+        self.build_conditions()
+        if not build_basis:
+            return
+        b = case["basis"]
+        try:
+            self.bb = BodyBasis.build(self.disc, b["gamma"], b["support_tol"], b["newton_tol"],
+                                      b["gradient_correction"])
+        except InputError as exc:
+            raise case.error(f"[basis] {exc}") from None
+        try:
+            self.probe_sf = self.bb.probe_shape_functions(probe_x) if len(probe_x) else None
+        except InputError as exc:
+            raise case.error(f"[[probe]] {exc}") from None
+        try:
+            nodal = getattr(self.bb, "node_shape_functions", None)
+            self.node_sf = nodal() if nodal is not None else _legacy_node_operator(self.bb)
+        except InputError as exc:
+            raise case.error(f"[basis] nodal output: {exc}") from None
+        self.build_model()
+
+    def probe_points(self) -> np.ndarray:
+        """(k, d) probe positions, m."""
+        pts = [p["point"] for p in self.case.probes]
+        return np.array(pts, dtype=float) if pts else np.zeros((0, 1))
+
+    def build_conditions(self) -> None:
+        """Turn the [[bc]] tables into condition objects (regions resolved); raise CaseError."""
+
+    def build_model(self) -> None:
+        """Build the problem object once the basis exists (cheap: no assembly)."""
+
+    def regions(self, bc: dict[str, Any], nodal: bool) -> np.ndarray:
+        """Mask of the nodes (``nodal``) or boundary quadrature points of a [[bc]] region."""
+        try:
+            mask = node_mask(self.disc, bc["region"]) if nodal else boundary_point_mask(self.disc, bc["region"])
+        except InputError as exc:
+            raise self.case.error(f"{bc['where']}: {exc}") from None
+        if not mask.any():
+            what = "node" if nodal else "boundary facet"
+            raise self.case.error(f"{bc['where']}: region {bc['region']!r} contains no {what}")
+        return mask
+
+    # -- shared outputs ------------------------------------------------------------------
+    def summary_info(self) -> dict[str, Any]:
+        disc = self.disc
+        info: dict[str, Any] = {"n_nodes": disc.n_nodes, "n_material_points": disc.points.count,
+                                "kind": disc.kind}
+        if self.bb is not None:
+            info.update(mean_neighbours=float(self.bb.sf.neighbour_counts().mean()), gamma=self.bb.basis.gamma,
+                        gradient_correction=self.bb.correction)
+        return info
+
+    def axis_names(self) -> tuple[str, str]:
+        return ("r [m]", "z [m]") if self.disc.kind == "axisymmetric" else ("x [m]", "y [m]")
+
+    def components(self) -> list[str]:
+        """Displacement component names: r, z (axisymmetric) or x, y, z (planar)."""
+        return ["r", "z"] if self.disc.kind == "axisymmetric" else ["x", "y", "z"][: self.disc.dim]
+
+
+def nodal_average(disc: Discretization, values: np.ndarray) -> np.ndarray:
+    """Average of material-point values (m,) over the simplices around each node, (n,) (for plots)."""
+    per_simplex = np.bincount(disc.points.simplex, values, minlength=len(disc.simplices))
+    per_simplex /= np.maximum(np.bincount(disc.points.simplex, minlength=len(disc.simplices)), 1)
+    total = np.zeros(disc.n_nodes)
+    count = np.zeros(disc.n_nodes)
+    for v in range(disc.dim + 1):
+        np.add.at(total, disc.simplices[:, v], per_simplex)
+        np.add.at(count, disc.simplices[:, v], 1.0)
+    return total / np.maximum(count, 1.0)
+
+
+def _legacy_node_operator(bb: BodyBasis) -> ShapeFunctions:
+    """Shape functions at the nodes, nudged into an adjacent simplex (kept until the basis offers its own)."""
+    disc = bb.disc
+    host = np.full(disc.n_nodes, -1, dtype=np.int64)
+    for v in range(disc.dim + 1):
+        host[disc.simplices[:, v]] = np.arange(len(disc.simplices))
+    verts = disc.simplices[host]
+    centroid = disc.nodes[verts].mean(axis=1)
+    inside = disc.nodes + 1e-9 * (centroid - disc.nodes)
+    return bb.basis.evaluate(inside, disc.simplex_h[host], required=verts)

@@ -1,0 +1,57 @@
+"""The ``[material]`` section: every key any analysis reads, and the preset fill-in.
+
+Each analysis lists the keys it uses (``Analysis.material_keys``); the loader refuses a
+key that the file gives and the analysis would ignore. ``preset`` and ``name`` are
+always allowed. SI units: kg/m^3, W/(m K), J/(kg K), Pa, 1/K, K.
+"""
+
+from __future__ import annotations
+
+from lmesim.core.case import Case
+from lmesim.core.schema import Key, in_range, non_negative, positive
+
+MATERIAL = {
+    "preset": Key(str, None, "shipped material (docs/materials.md); the keys below override it"),
+    "name": Key(str, None, "material label (default: the preset's name, or 'user')"),
+    "density_kg_m3": Key(float, None, "density, kg/m^3", positive),
+    "conductivity_W_mK": Key(float, None, "thermal conductivity, W/(m K)", positive),
+    "heat_capacity_J_kgK": Key(float, None, "specific heat capacity, J/(kg K)", positive),
+    "young_Pa": Key(float, None, "Young's modulus, Pa", positive),
+    "poisson": Key(float, None, "Poisson's ratio, in (-1, 0.5)", in_range(-1.0, 0.5)),
+    "expansion_1_K": Key(float, None, "linear thermal expansion coefficient alpha, 1/K"),
+    "reference_temperature_K": Key(float, None, "stress-free reference temperature T_r, K", positive),
+    "modulus_temperature_coefficient_1_K": Key(float, None, "c_E in E(T) = E (1 - c_E (T - T_r)), 1/K",
+                                               non_negative),
+    "dissipated_fraction": Key(float, None, "dissipated share of the rate-independent plastic work, [0, 1] "
+                               "(the variational split; applies to every flow-stress domain)",
+                               in_range(0.0, 1.0, closed=True)),
+    "flow_stress": Key(list, None, "flow-stress law: [[material.flow_stress]] tables, one per temperature domain"),
+}
+
+ALWAYS = ("preset", "name")
+
+
+def fill_from_preset(case: Case, keys: tuple[str, ...]) -> None:
+    """Fill the thermo-elastic constants the file leaves out from ``[material] preset`` (CaseError if unknown)."""
+    mat = case["material"]
+    if mat["preset"] is None:
+        return
+    from lmesim.materials.presets import PRESETS, preset
+
+    if mat["preset"] not in PRESETS:
+        raise case.error(f"[material] preset = {mat['preset']!r} is not a shipped material "
+                         f"(have {', '.join(PRESETS)})")
+    base = preset(mat["preset"])
+    for key in keys:
+        if key in ("preset", "name", "flow_stress", "dissipated_fraction"):
+            continue
+        if mat.get(key) is None and hasattr(base, key):
+            mat[key] = getattr(base, key)
+
+
+def require(case: Case, keys: tuple[str, ...]) -> None:
+    """CaseError naming the first of ``keys`` that neither the file nor the preset gives."""
+    for key in keys:
+        if case["material"].get(key) is None:
+            raise case.error(f"[material] {key} is required for analysis {case.analysis!r} "
+                             f"({MATERIAL[key].doc})")

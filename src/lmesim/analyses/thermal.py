@@ -1,0 +1,231 @@
+"""Linear heat conduction: ``thermal_steady`` and ``thermal_transient`` (backward Euler).
+
+Outputs (docs/outputs.md): history columns ``T_K:<probe>`` (and ``T_exact_K:<probe>``
+with a ``slab_step`` reference, section 4.4), ``T_max_K``, ``T_min_K`` over the material
+points; fields ``T_K`` at nodes and points, ``heat_flux_W_m2`` at points; metrics
+``final_T_max_K``, ``final_T_min_K`` and, with a reference, ``max_probe_error_K`` and
+``max_probe_error_percent_of_rise``; plots ``temperature_history.png`` and
+``temperature_final.png``. SI units, temperatures in K.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any, ClassVar
+
+import numpy as np
+
+from lmesim.analyses.base import Step, register
+from lmesim.analyses.common import BASIS, GEOMETRY, PROBE, REGION, MeshAnalysis
+from lmesim.analyses.material_keys import ALWAYS, fill_from_preset, require
+from lmesim.core.case import time_value
+from lmesim.core.errors import SolverError
+from lmesim.core.outputs import FieldFrame, PlotRequest
+from lmesim.core.schema import REQUIRED, Key, at_least, non_negative, one_of, positive
+from lmesim.physics.analytic import slab_step_temperature
+from lmesim.physics.conditions import BoundaryFlux, Convection, NodalValue
+from lmesim.solvers.stepping import count_steps, time_grid
+from lmesim.solvers.thermal import ThermalProblem
+
+_VALUE = (float, dict)
+THERMAL_BCS = {
+    "temperature": {"region": REGION,
+                    "value_K": Key(_VALUE, REQUIRED, "temperature, K (number or {times_s, values})", positive)},
+    "heat_flux": {"region": REGION,
+                  "value_W_m2": Key(_VALUE, REQUIRED, "heat flux into the body, W/m^2 (number or table)")},
+    "convection": {"region": REGION,
+                   "h_W_m2K": Key(float, REQUIRED, "convection coefficient, W/(m^2 K)", non_negative),
+                   "air_temperature_K": Key(_VALUE, REQUIRED, "ambient temperature, K (number or table)",
+                                            positive)},
+}
+
+REFERENCE = {
+    "solution": Key(str, REQUIRED, "slab_step (conduction into a slab from a suddenly heated face, section 4.4)",
+                    one_of("slab_step")),
+    "length_m": Key(float, REQUIRED, "slab length, m", positive),
+    "initial_K": Key(float, REQUIRED, "initial temperature, K", positive),
+    "imposed_K": Key(float, REQUIRED, "temperature imposed on x = 0, K", positive),
+}
+
+#: Default of ``[time] max_steps``.
+DEFAULT_MAX_STEPS = 1_000_000
+
+TIME = {
+    "end_s": Key(float, REQUIRED, "end time, s", positive),
+    "dt_s": Key(float, REQUIRED, "(largest) time step, s (at most end_s)", positive),
+    "dt_initial_s": Key(float, None, "first time step, s (grows by 'growth' up to dt_s)", positive),
+    "growth": Key(float, 1.0, "time-step growth factor per step, >= 1", at_least(1.0)),
+    "capacity_matrix": Key(str, "consistent", "consistent | lumped (row-sum) capacity matrix",
+                           one_of("consistent", "lumped")),
+    "max_steps": Key(int, DEFAULT_MAX_STEPS, "largest number of time steps accepted", at_least(1)),
+}
+
+INITIAL = {"temperature_K": Key(float, 293.15, "initial temperature, K", positive)}
+
+
+def check_time(case, time_section: dict[str, Any]) -> int:
+    """Checks shared by stepping analyses: dt_s <= end_s, the step count below max_steps. Returns the count."""
+    t = time_section
+    if t["dt_s"] > t["end_s"]:
+        raise case.error(f"[time] dt_s = {t['dt_s']:g} exceeds end_s = {t['end_s']:g}")
+    if t.get("dt_initial_s") is not None and t["dt_initial_s"] > t["dt_s"]:
+        raise case.error(f"[time] dt_initial_s = {t['dt_initial_s']:g} exceeds dt_s = {t['dt_s']:g}")
+    n = count_steps(t["end_s"], t["dt_s"], t.get("dt_initial_s"), t.get("growth", 1.0))
+    if n > t["max_steps"]:
+        raise case.error(f"[time] end_s = {t['end_s']:g} s with dt_s = {t['dt_s']:g} s makes {n:.3g} steps, more "
+                         f"than max_steps = {t['max_steps']} (raise [time] max_steps to run it)")
+    return n
+
+
+class _Thermal(MeshAnalysis):
+    material_keys: ClassVar[tuple[str, ...]] = (*ALWAYS, "conductivity_W_mK")
+    bc_types = THERMAL_BCS
+    problem: ThermalProblem
+
+    def check(self) -> None:
+        super().check()
+        fill_from_preset(self.case, self.material_keys)
+        require(self.case, self.material_keys[len(ALWAYS):])
+        for bc in self.case.bcs:
+            for key in ("value_K", "value_W_m2", "air_temperature_K"):
+                if key in bc:
+                    time_value(bc[key], f"{bc['where']} {key}", self.case.src)
+
+    def build_conditions(self) -> None:
+        self._temps, self._fluxes, self._convs = [], [], []
+        src = self.case.src
+        for bc in self.case.bcs:
+            where = bc["where"]
+            if bc["type"] == "temperature":
+                self._temps.append(NodalValue(self.regions(bc, True), time_value(bc["value_K"], where, src)))
+            elif bc["type"] == "heat_flux":
+                self._fluxes.append(BoundaryFlux(self.regions(bc, False), time_value(bc["value_W_m2"], where, src)))
+            else:
+                self._convs.append(Convection(self.regions(bc, False), bc["h_W_m2K"],
+                                              time_value(bc["air_temperature_K"], where, src)))
+
+    def build_model(self) -> None:
+        m = self.case["material"]
+        lumped = self.case.get("time").get("capacity_matrix") == "lumped"
+        self.problem = ThermalProblem(self.bb, m.get("density_kg_m3") or 1.0, m.get("heat_capacity_J_kgK") or 1.0,
+                                      m["conductivity_W_mK"], self._temps, self._fluxes, self._convs,
+                                      lumped_capacity=lumped)
+        self._max_err = 0.0
+        self._probe_x = self.probe_points()
+
+    def describe(self) -> str:
+        return f"{self.name}, {len(self.case.bcs)} boundary conditions, {len(self.case.probes)} probes"
+
+    # -- outputs -------------------------------------------------------------------------
+    def history_columns(self) -> list[str]:
+        names = [p["name"] for p in self.case.probes]
+        cols = [f"T_K:{n}" for n in names]
+        if self.case.get("reference"):
+            cols += [f"T_exact_K:{n}" for n in names]
+        return cols + ["T_max_K", "T_min_K"]
+
+    def history_row(self, step: Step) -> list[float]:
+        temp = step.state
+        values = list(self.probe_sf.interpolate(temp)) if self.probe_sf is not None else []
+        row = list(values)
+        ref = self.case.get("reference")
+        if ref:
+            m = self.case["material"]
+            alpha = m["conductivity_W_mK"] / (m["density_kg_m3"] * m["heat_capacity_J_kgK"])
+            t = step.time_s
+            exact = (slab_step_temperature(self._probe_x[:, 0], t, ref["length_m"], alpha, ref["initial_K"],
+                                           ref["imposed_K"]) if t > 0 else np.full(len(self._probe_x),
+                                                                                  ref["initial_K"]))
+            row += list(exact)
+            if t > 0 and len(values):
+                self._max_err = max(self._max_err, float(np.abs(np.asarray(values) - exact).max()))
+        at_points = self.bb.sf.interpolate(temp)
+        return row + [float(at_points.max()), float(at_points.min())]
+
+    def frame(self, step: Step) -> FieldFrame:
+        temp = step.state
+        disc, sf = self.disc, self.bb.sf
+        flux = -self.case["material"]["conductivity_W_mK"] * sf.gradient(temp)
+        return FieldFrame(step.time_s, disc.points.x,
+                          {"T_K": sf.interpolate(temp), "heat_flux_W_m2": flux, "weight_m3": disc.points.weight,
+                           "h_m": disc.points.h},
+                          disc.nodes, disc.simplices, {"T_K": self.node_sf.interpolate(temp)})
+
+    def metrics(self, last: Step | None) -> dict[str, float]:
+        out: dict[str, float] = {}
+        ref = self.case.get("reference")
+        if ref:
+            out["max_probe_error_K"] = self._max_err
+            out["max_probe_error_percent_of_rise"] = 100.0 * self._max_err / abs(ref["imposed_K"] - ref["initial_K"])
+        if last is not None:
+            at_points = self.bb.sf.interpolate(last.state)
+            out["final_T_max_K"] = float(at_points.max())
+            out["final_T_min_K"] = float(at_points.min())
+        return out
+
+    def plots(self, history: Any, last: Step | None) -> list[PlotRequest]:
+        out = []
+        cols = ["time_s", *self.history_columns()]
+        probe_cols = [c for c in cols if c.startswith("T_") and ":" in c]
+        sel = [0] + [cols.index(c) for c in probe_cols]
+        if len(history) > 1 and probe_cols:
+            out.append(PlotRequest("temperature_history.png", "history", {
+                "columns": [cols[j] for j in sel], "history": history[:, sel], "ylabel": "temperature [K]",
+                "title": f"{self.case.name}: probe temperatures"}))
+        if last is not None and self.disc.dim <= 2:
+            values = self.node_sf.interpolate(last.state)
+            title = f"{self.case.name}: temperature at t = {last.time_s:g} s"
+            if self.disc.dim == 1:
+                out.append(PlotRequest("temperature_final.png", "profile", {
+                    "x": self.disc.nodes[:, 0], "values": values, "label": "T [K]", "title": title}))
+            else:
+                out.append(PlotRequest("temperature_final.png", "field", {
+                    "nodes": self.disc.nodes, "simplices": self.disc.simplices, "values": values, "label": "T [K]",
+                    "title": title, "axis_names": self.axis_names()}))
+        return out
+
+
+@register
+class ThermalSteady(_Thermal):
+    """Steady conduction ``(K + H) T = f + H_air`` (section 4.4)."""
+
+    name = "thermal_steady"
+    description = "steady linear heat conduction"
+    sections: ClassVar = {"geometry": GEOMETRY, "basis": BASIS, "reference": REFERENCE}
+    arrays: ClassVar = {"probe": PROBE}
+
+    def steps(self) -> Iterator[Step]:
+        temp = self.problem.steady()
+        yield Step(0, 0.0, temp)
+
+
+@register
+class ThermalTransient(_Thermal):
+    """Transient conduction, backward Euler with optional graded steps (section 4.4)."""
+
+    name = "thermal_transient"
+    description = "transient linear heat conduction (backward Euler)"
+    sections: ClassVar = {"geometry": GEOMETRY, "basis": BASIS, "reference": REFERENCE, "initial": INITIAL,
+                          "time": TIME}
+    required_sections = ("geometry", "time")
+    material_keys: ClassVar = (*ALWAYS, "density_kg_m3", "conductivity_W_mK", "heat_capacity_J_kgK")
+
+    def check(self) -> None:
+        super().check()
+        self._n_steps = check_time(self.case, self.case["time"])
+
+    @property
+    def total_steps(self) -> int:
+        return self._n_steps
+
+    def steps(self) -> Iterator[Step]:
+        tcfg = self.case["time"]
+        times = time_grid(tcfg["end_s"], tcfg["dt_s"], tcfg["dt_initial_s"], tcfg["growth"])
+        self._n_steps = len(times) - 1
+        initial = np.full(self.disc.n_nodes, self.case["initial"]["temperature_K"])
+        initial[self.problem.fixed] = self.problem.fixed_values(0.0)
+        yield Step(0, 0.0, initial)
+        for index, (t, temp) in enumerate(self.problem.transient(initial, times), start=1):
+            if not np.all(np.isfinite(temp)):
+                raise SolverError(f"non-finite temperature at t = {t:g} s (step {index})")
+            yield Step(index, t, temp)
