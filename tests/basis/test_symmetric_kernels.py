@@ -7,6 +7,7 @@ from numba import njit
 from lmesim.basis.body import BodyBasis
 from lmesim.basis.correction import integration_defect
 from lmesim.geometry.discretization import Discretization
+
 # --- reference: the serial kernels of the first symmetric implementation ---------------
 
 @njit(cache=False)
