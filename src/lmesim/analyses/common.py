@@ -26,6 +26,9 @@ from lmesim.geometry.regions import boundary_point_mask, node_mask
 
 SHAPES = ("segment", "rectangle", "box", "rz_section", "mesh")
 
+#: Default material points per simplex, by dimension.
+DEFAULT_POINTS = {1: 3, 2: 3, 3: 4}
+
 #: Default of ``[geometry] max_nodes``: larger node sets are refused unless the case raises it.
 DEFAULT_MAX_NODES = 1_000_000
 
@@ -44,7 +47,8 @@ GEOMETRY = {
                         in_range(0.0, 0.5 - 1e-12, closed=True)),
     "seed": Key(int, 0, "random seed of the perturbation (integer >= 0)", non_negative),
     "file": Key(str, None, "mesh file (Gmsh .msh or any meshio format), relative to the case file"),
-    "points_per_simplex": Key(int, 3, "material points per simplex: 1, 2, 3, 4 (1D); 1, 3, 4, 6 (2D); 1, 4 (3D)"),
+    "points_per_simplex": Key(int, None, "material points per simplex: 1, 2, 3, 4 (1D); 1, 3, 4, 6 (2D); 1, 4 "
+                              "(3D); default 3 in 1D and 2D, 4 in 3D"),
     "max_nodes": Key(int, DEFAULT_MAX_NODES, "largest node set accepted (a guard against typos in divisions)",
                      at_least(1)),
 }
@@ -83,7 +87,18 @@ PROBE = {
     "point": Key(list, REQUIRED, "reference coordinates, m"),
 }
 
-REGION = Key((str, dict), REQUIRED, "region: all, x_min, x_max, ... or {box = [[lo...], [hi...]]} (m)")
+def _region(v: Any) -> str | None:
+    """A region is a name, or {box = [[lo...], [hi...]]} with two equally long lists of numbers (m)."""
+    if isinstance(v, str):
+        return None if v.strip() else "must not be empty (all, x_min, x_max, ... or {box = ...})"
+    box = v.get("box") if set(v) == {"box"} else None
+    ok = (isinstance(box, list) and len(box) == 2 and all(
+        isinstance(c, list) and c and all(isinstance(x, int | float) and not isinstance(x, bool) for x in c)
+        for c in box) and len(box[0]) == len(box[1]))
+    return None if ok else "must be a name or {box = [[lo...], [hi...]]} with two lists of the same length of numbers"
+
+
+REGION = Key((str, dict), REQUIRED, "region: all, x_min, x_max, ... or {box = [[lo...], [hi...]]} (m)", _region)
 
 
 class MeshAnalysis(Analysis):
@@ -133,6 +148,8 @@ class MeshAnalysis(Analysis):
                 raise case.error(f"[geometry] r_outer_m = {g['r_outer_m']} must exceed r_inner_m = {g['r_inner_m']}")
         if g["kind"] == "axisymmetric" and dim not in (None, 2):
             raise case.error(f"[geometry] kind = 'axisymmetric' needs a 2D (r, z) body, not a {shape}")
+        if dim is not None and g["points_per_simplex"] is None:
+            g["points_per_simplex"] = DEFAULT_POINTS[dim]
         if dim is not None and g["points_per_simplex"] not in SUPPORTED_POINTS[dim]:
             raise case.error(f"[geometry] points_per_simplex = {g['points_per_simplex']} is not available in "
                              f"{dim}D (use {', '.join(map(str, SUPPORTED_POINTS[dim]))})")
@@ -178,6 +195,8 @@ class MeshAnalysis(Analysis):
         case = self.case
         g = case["geometry"]
         nodes, simplices = self._nodes()
+        if g["points_per_simplex"] is None:
+            g["points_per_simplex"] = DEFAULT_POINTS[nodes.shape[1]]
         try:
             self.disc = Discretization.build(nodes, simplices, g["kind"], g["points_per_simplex"])
         except InputError as exc:

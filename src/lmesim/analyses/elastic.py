@@ -20,10 +20,10 @@ from lmesim.analyses.common import BASIS, GEOMETRY, PROBE, REGION, MeshAnalysis,
 from lmesim.analyses.material_keys import ALWAYS, fill_from_preset, require
 from lmesim.core.case import time_value
 from lmesim.core.outputs import FieldFrame, PlotRequest
-from lmesim.core.schema import REQUIRED, Key, one_of
+from lmesim.core.schema import REQUIRED, Key, label, one_of
 from lmesim.physics.conditions import NodalValue, Traction
 from lmesim.physics.elasticity import displacement_gradient, stress, von_mises
-from lmesim.solvers.elastic import ElasticProblem
+from lmesim.solvers.elastic import ElasticProblem, RigidPlaten
 
 _VALUE = (float, dict)
 ELASTIC_BCS = {
@@ -32,6 +32,13 @@ ELASTIC_BCS = {
     "affine_displacement": {"region": REGION,
                             "map": Key(list, REQUIRED, "matrix A (d x d): nodes move to A x, u = (A - I) x")},
     "traction": {"region": REGION, **{f"{c}_Pa": Key(_VALUE, None, f"traction component {c}, Pa") for c in "xyzr"}},
+    "rigid_platen": {"region": REGION,
+                     "name": Key(str, REQUIRED, "platen name, used in history.csv columns and metrics", label),
+                     "component": Key(str, REQUIRED, "the displacement component the platen's nodes share: x, y, z "
+                                      "(planar) or r, z (axisymmetric)"),
+                     "force_N": Key(_VALUE, None, "total force on the platen's nodes along component, N "
+                                    "(axisymmetric: whole ring)"),
+                     "displacement_m": Key(_VALUE, None, "platen displacement along component, m")},
 }
 
 REFERENCE = {
@@ -82,9 +89,21 @@ class ElasticStatic(MeshAnalysis):
     def build_conditions(self) -> None:
         case, disc = self.case, self.disc
         comps = self.components()
-        self._disps, self._tracts = [], []
+        self._disps, self._tracts, self._platens = [], [], []
         for bc in case.bcs:
             where = bc["where"]
+            if bc["type"] == "rigid_platen":
+                if bc["component"] not in comps:
+                    raise case.error(f"{where} component = {bc['component']!r} must be one of {', '.join(comps)}")
+                if (bc["force_N"] is None) == (bc["displacement_m"] is None):
+                    raise case.error(f"{where}: give exactly one of force_N and displacement_m")
+                if any(p.name == bc["name"] for p in self._platens):
+                    raise case.error(f"{where} name {bc['name']!r} is used twice")
+                drive = (("force", bc["force_N"]) if bc["force_N"] is not None
+                         else ("displacement", bc["displacement_m"]))
+                self._platens.append(RigidPlaten(bc["name"], self.regions(bc, True), comps.index(bc["component"]),
+                                                 **{drive[0]: time_value(drive[1], f"{where} {drive[0]}", case.src)}))
+                continue
             if bc["type"] == "affine_displacement":
                 nodes_in = self.regions(bc, True)
                 amap = _matrix(case, bc["map"], disc.dim, f"{where} map")
@@ -95,7 +114,7 @@ class ElasticStatic(MeshAnalysis):
             given = {c for c in "xyzr" if bc[f"{c}_{unit}"] is not None}
             bad = given - set(comps)
             if bad:
-                raise case.error(f"{where}: component(s) {sorted(bad)} do not exist here "
+                raise case.error(f"{where}: {', '.join(f'{c}_{unit}' for c in sorted(bad))} does not exist here "
                                  f"(use {', '.join(f'{c}_{unit}' for c in comps)})")
             if not given:
                 raise case.error(f"{where}: give at least one of {', '.join(f'{c}_{unit}' for c in comps)}")
@@ -113,24 +132,31 @@ class ElasticStatic(MeshAnalysis):
 
     def build_model(self) -> None:
         m = self.case["material"]
-        self.problem = ElasticProblem(self.bb, m["young_Pa"], m["poisson"], self._disps, self._tracts)
+        try:
+            self.problem = ElasticProblem(self.bb, m["young_Pa"], m["poisson"], self._disps, self._tracts,
+                                          self._platens)
+        except ValueError as exc:
+            raise self.case.error(f"[[bc]] rigid_platen: {exc}") from None
 
     def steps(self) -> Iterator[Step]:
         u = self.problem.solve()
         m = self.case["material"]
         sig = stress(displacement_gradient(self.bb, u), m["young_Pa"], m["poisson"])
         yield Step(0, 0.0, {"u": u, "stress": sig, "von_mises": von_mises(sig),
-                            "u_nodes": self.node_sf.interpolate(u), "reactions": self.problem.reactions(u)})
+                            "u_nodes": self.node_sf.interpolate(u), "reactions": self.problem.reactions(u),
+                            "platens": self.problem.platen_results(u)})
 
     # -- outputs -------------------------------------------------------------------------
     def history_columns(self) -> list[str]:
+        platens = [bc["name"] for bc in self.case.bcs if bc["type"] == "rigid_platen"]
         return [f"u_{c}_m:{p['name']}" for p in self.case.probes for c in self.components()] + [
-            "u_max_m", "von_mises_max_Pa"]
+            "u_max_m", "von_mises_max_Pa"] + [f"{q}:{n}" for n in platens for q in ("platen_u_m", "platen_force_N")]
 
     def history_row(self, step: Step) -> list[float]:
         s = step.state
         probe_u = self.probe_sf.interpolate(s["u"]).ravel().tolist() if self.probe_sf is not None else []
-        return [*probe_u, float(np.linalg.norm(s["u_nodes"], axis=1).max()), float(s["von_mises"].max())]
+        platens = [v for pair in s["platens"].values() for v in pair]
+        return [*probe_u, float(np.linalg.norm(s["u_nodes"], axis=1).max()), float(s["von_mises"].max()), *platens]
 
     def frame(self, step: Step) -> FieldFrame:
         s, disc = step.state, self.disc
@@ -153,6 +179,9 @@ class ElasticStatic(MeshAnalysis):
                                                        / (w.sum() * np.sum(a**2))))
         for i, c in enumerate(self.components()):
             out[f"reaction_{c}_N"] = float(s["reactions"][self.problem.fixed[:, i], i].sum())
+        for name, (u_platen, force) in s["platens"].items():
+            out[f"platen_u_m:{name}"] = u_platen
+            out[f"platen_force_N:{name}"] = force
         return out
 
     def plots(self, history: Any, last: Step | None) -> list[PlotRequest]:

@@ -19,7 +19,7 @@ from lmesim.core.timefunctions import evaluate
 from lmesim.physics.conditions import NodalValue, Traction
 from lmesim.physics.conduction import boundary_load
 from lmesim.physics.elasticity import stiffness_matrix
-from lmesim.solvers.constraints import Constraints
+from lmesim.solvers.constraints import Constraints, TiedGroup
 from lmesim.solvers.system import ConstrainedSystem
 
 
@@ -50,6 +50,22 @@ def rigid_modes(nodes: np.ndarray, kind: str) -> dict[str, np.ndarray]:
 
 
 @dataclass
+class RigidPlaten:
+    """A rigid platen: the nodes ``nodes`` (n,) mask share one displacement along ``component``.
+
+    Driven by a total force ``force(t)`` (N, whole ring in axisymmetry) or a displacement
+    ``displacement(t)`` (m); exactly one of them. The other components stay free
+    (frictionless contact that stays closed).
+    """
+
+    name: str
+    nodes: np.ndarray
+    component: int
+    force: object = None
+    displacement: object = None
+
+
+@dataclass
 class ElasticProblem:
     """Linear elastic body: ``K u = f_traction`` with nodal displacement conditions.
 
@@ -59,6 +75,7 @@ class ElasticProblem:
     young : Pa; poisson : dimensionless (scalars or (m,))
     displacements : prescribed displacement components (m)
     tractions : surface tractions (Pa)
+    platens : rigid platens (tied groups of one displacement component)
     """
 
     bb: BodyBasis
@@ -66,6 +83,7 @@ class ElasticProblem:
     poisson: float | np.ndarray
     displacements: Sequence[NodalValue] = ()
     tractions: Sequence[Traction] = ()
+    platens: Sequence[RigidPlaten] = ()
     _cache: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
@@ -78,6 +96,15 @@ class ElasticProblem:
             dofs = np.flatnonzero(bc.nodes) * d + bc.component
             x = self.bb.disc.nodes[bc.nodes]
             self.constraints.fix(dofs, lambda t, v=bc.value, x=x: evaluate(v, x, t))
+        for platen in self.platens:
+            dofs = np.flatnonzero(platen.nodes) * d + platen.component
+            if np.any(self.fixed.ravel()[dofs]):
+                raise ValueError(f"platen {platen.name!r} acts on nodes whose displacement along the same "
+                                 "component is also prescribed")
+            drive = {"force": _time_fn(platen.force)} if platen.force is not None else {
+                "displacement": _time_fn(platen.displacement)}
+            self.constraints.tie(TiedGroup(platen.name, dofs, **drive))
+        self.constraints.matrix()  # raises ValueError for overlapping platens
 
     @property
     def k(self) -> sp.csr_matrix:
@@ -113,5 +140,24 @@ class ElasticProblem:
         return u.reshape(-1, self.bb.disc.dim)
 
     def reactions(self, u: np.ndarray, t: float = 0.0) -> np.ndarray:
-        """Nodal reaction forces (n, d), N: ``K u - f`` (non-zero on fixed dofs)."""
+        """Nodal reaction forces (n, d), N: ``K u - f`` (non-zero on fixed dofs and under platens)."""
         return (self.k @ u.ravel()).reshape(u.shape) - self.load(t)
+
+    def platen_results(self, u: np.ndarray, t: float = 0.0) -> dict[str, tuple[float, float]]:
+        """{name: (displacement m, total force N)} of every platen: the force the body exerts back on it."""
+        residual = (self.k @ u.ravel()) - self.load(t).ravel()
+        forces = self.constraints.group_reactions(residual)
+        d = self.bb.disc.dim
+        out = {}
+        for platen in self.platens:
+            dofs = np.flatnonzero(platen.nodes) * d + platen.component
+            out[platen.name] = (float(u.ravel()[dofs].mean()), forces[platen.name])
+        return out
+
+
+def _time_fn(value):
+    """A callable t -> float from a number, a TimeFunction or a callable."""
+    if callable(value):
+        return value
+    v = float(value)
+    return lambda t: v
