@@ -10,6 +10,13 @@ entropy balance ``rho0 T_n (eta - eta_n) = dissipated energy`` with no conductio
 free components (and T) are found by Newton with the consistent tangent, whose
 mechanical-thermal Jacobian is the (symmetric, indefinite) Hessian of ``W_n``.
 
+With classic Taylor-Quinney heating (``Material.heating = "taylor_quinney"``) the heat
+source ``H = beta_TQ tau_Mises dp`` is not part of ``W_n``: the adiabatic equation is
+``rho0 T_n (eta - eta_n) = H`` (without thermo-elastic coupling, ``rho0 c T_n
+log(T / T_n) = H``, i.e. ``rho0 c dT = beta_TQ tau_Mises dp`` to first order), solved
+implicitly in the step with ``H`` at the current iterate; its derivatives, which break the
+symmetry of the Jacobian, are taken by finite differences.
+
 Units: s, K, Pa, J/m^3 (per reference volume).
 """
 
@@ -108,7 +115,7 @@ def run_material_point(material: Material, loading: Loading, end_s: float, dt_s:
             status, message = "failed", f"step {step}, t = {t:.6g} s: {exc} (kept {step - 1} steps)"
             log.warning(message)
             break
-        plastic_work += float(res.mises_kirchhoff[0] * res.dp[0])
+        plastic_work += float(res.plastic_work[0])
         update.commit(store, F[None], np.array([T]), res)
         rows.append(_row(update, store, F, T, strain, float(res.dp[0]) / dt, plastic_work, res, material))
         t_done.append(t)
@@ -172,6 +179,9 @@ def _solve_step(update, store, loading, F_prev, T_prev, strain_prev, t, dt, max_
         if adiabatic:
             r[n - 1] = res.dWdT[0]
             Jac[n - 1, n - 1] = res.d2WdT2[0]
+            if update.explicit_heating:  # classic Taylor-Quinney: + H / T_n, H not in the potential
+                r[n - 1] += res.heat_source[0] / T_prev
+                _add_heat_jacobian(update, store, F, T, dt, controls, res.heat_source[0] / T_prev, T_prev, Jac)
         mech_ok = np.all(np.abs(r[:nm]) <= tol)
         therm_ok = not adiabatic or abs(r[n - 1]) <= 1e-10 * max(abs(res.d2WdT2[0]) * T, 1.0)
         if mech_ok and therm_ok:
@@ -187,6 +197,20 @@ def _solve_step(update, store, loading, F_prev, T_prev, strain_prev, t, dt, max_
     raise DriverError(f"Newton did not converge in {max_iterations} iterations (residual {np.abs(r).max():.3e})")
 
 
+def _add_heat_jacobian(update, store, F, T, dt, controls, h0, T_n, Jac) -> None:
+    """Add d(H / T_n)/d(free stretches, T) to the thermal row of Jac (forward differences).
+
+    Only the convergence rate depends on these derivatives: the residual is exact.
+    """
+    n = Jac.shape[0]
+    hF, hT = 1e-8, 1e-6 * T
+    for b, (k, _) in enumerate(controls):
+        Fh = F.copy()
+        Fh[k, k] += hF
+        Jac[n - 1, b] += (update.evaluate(store, Fh[None], np.array([T]), dt).heat_source[0] / T_n - h0) / hF
+    Jac[n - 1, n - 1] += (update.evaluate(store, F[None], np.array([T + hT]), dt).heat_source[0] / T_n - h0) / hT
+
+
 def _row(update, store, F, T, strain, pdot, plastic_work, res, material) -> dict[str, float]:
     J = float(np.linalg.det(F))
     if res is None:  # initial state: the stress of the committed state
@@ -196,10 +220,12 @@ def _row(update, store, F, T, strain, pdot, plastic_work, res, material) -> dict
     mises = float(np.sqrt(1.5 * np.sum(dev * dev)))
     p = float(store["p"][0])
     flow = float(material.flow.flow_stress(p, pdot, T))
-    stored = float(material.flow.stored_energy(p, T)[0])
+    heat = float(store["dissipation"][0])
+    # classic Taylor-Quinney: the cold work (1 - beta_TQ) of the plastic work is the stored part
+    stored = plastic_work - heat if material.explicit_heating else float(material.flow.stored_energy(p, T)[0])
     return {"strain": strain, "F_xx": F[0, 0], "F_yy": F[1, 1], "F_zz": F[2, 2], "F_xy": F[0, 1],
             "stress_xx_Pa": sigma[0, 0], "stress_yy_Pa": sigma[1, 1], "stress_zz_Pa": sigma[2, 2],
             "stress_xy_Pa": sigma[0, 1], "mises_Pa": mises, "mises_kirchhoff_Pa": mises * J,
             "thermal_dilatation": float(material.thermal_dilatation(T)), "p": p,
-            "pdot_1_s": pdot, "T_K": T, "flow_stress_Pa": flow, "dissipated_J_m3": float(store["dissipation"][0]),
+            "pdot_1_s": pdot, "T_K": T, "flow_stress_Pa": flow, "dissipated_J_m3": heat,
             "stored_J_m3": stored, "plastic_work_J_m3": plastic_work, "entropy_J_m3K": float(store["rho_eta"][0])}

@@ -15,7 +15,10 @@ import numpy as np
 
 from lmesim.core.errors import InputError
 from lmesim.materials import flow_stress as fs
-from lmesim.materials.update import ALPHA, C_E, KAPPA, KAPPA0, MU, RHO_C, T_REF
+from lmesim.materials.update import ALPHA, C_E, HEATING, KAPPA, KAPPA0, MU, RHO_C, T_REF
+
+#: Allowed values of :attr:`Material.heating`.
+HEATING_MODES = ("variational", "taylor_quinney")
 
 
 class MaterialError(InputError):
@@ -191,6 +194,28 @@ class Material:
     reference_temperature_K : T_r of the free energy (stress-free, entropy zero)
     modulus_temperature_coefficient_1_K : c_E in ``E(T) = E (1 - c_E (T - T_r))``
     flow : the flow-stress law
+    heating : how plastic flow heats the material, one of ``HEATING_MODES``:
+
+        ``"variational"`` (default)
+            the heat is the energy the incremental potential dissipates (eqs 2.51-2.57):
+            ``beta`` (each domain's ``dissipated_fraction``) of the rate-independent work
+            plus all of the rate-dependent work; the rest of the rate-independent work is
+            stored in ``W^p``. The heat source is inside the potential (its ``T``-stationarity
+            is the entropy balance) and the coupled tangent stays symmetric.
+        ``"taylor_quinney"``
+            the classic form of explicit codes (Abaqus "inelastic heat fraction", LS-DYNA,
+            DynELA): the heat source per reference volume is
+            ``taylor_quinney_coefficient * tau_Mises * dp``, the whole plastic work of the
+            step (rate part included) times one coefficient; the remaining share is cold
+            work that leaves the energy balance (it is not put in ``W``). This is not the
+            variational split: the dissipation potential is no longer scaled by ``T/T_n``
+            (the thermal equation receives no heat from the potential) and the source must
+            be added by the caller (:attr:`UpdateResult.heat_source`). Added implicitly it
+            makes the coupled tangent unsymmetric; it is meant as a lagged (explicit)
+            source. Needs ``dissipated_fraction = 1`` in every domain (a stored ``W^p``
+            would count the cold work twice).
+    taylor_quinney_coefficient : beta_TQ in [0, 1] of ``heating = "taylor_quinney"``
+        (0.9, the classic Taylor & Quinney 1934 value, by default); unused otherwise
     """
 
     name: str
@@ -204,6 +229,8 @@ class Material:
     reference_temperature_K: float = 293.15
     modulus_temperature_coefficient_1_K: float = 0.0
     source: str = ""
+    heating: str = "variational"
+    taylor_quinney_coefficient: float = 0.9
 
     def __post_init__(self) -> None:
         self.validate()
@@ -223,6 +250,18 @@ class Material:
             raise MaterialError(f"{where}: modulus_temperature_coefficient_1_K = "
                                 f"{self.modulus_temperature_coefficient_1_K} must be >= 0")
         self.flow.validate(f"{where} flow_stress")
+        if self.heating not in HEATING_MODES:
+            raise MaterialError(f"{where}: heating = {self.heating!r} must be one of "
+                                f"{', '.join(repr(h) for h in HEATING_MODES)}")
+        beta = self.taylor_quinney_coefficient
+        if not (isinstance(beta, int | float) and math.isfinite(beta) and 0.0 <= beta <= 1.0):
+            raise MaterialError(f"{where}: taylor_quinney_coefficient = {beta!r} must be a number in [0, 1]")
+        if self.heating == "taylor_quinney":
+            for i, d in enumerate(self.flow.domains):
+                if d.dissipated_fraction != 1.0:
+                    raise MaterialError(f"{where} flow_stress[{i + 1}]: dissipated_fraction = "
+                                        f"{d.dissipated_fraction} must be 1 with heating = 'taylor_quinney' "
+                                        f"(the cold work is the share 1 - taylor_quinney_coefficient)")
 
     @property
     def shear_modulus_Pa(self) -> float:
@@ -242,7 +281,13 @@ class Material:
         out[C_E] = self.modulus_temperature_coefficient_1_K
         out[T_REF] = self.reference_temperature_K
         out[RHO_C] = self.density_kg_m3 * self.heat_capacity_J_kgK
+        out[HEATING] = 1.0 if self.heating == "taylor_quinney" else 0.0
         return out
+
+    @property
+    def explicit_heating(self) -> bool:
+        """True when the heat source is not part of the incremental potential (classic Taylor-Quinney)."""
+        return self.heating == "taylor_quinney"
 
     def thermal_dilatation(self, T: np.ndarray | float) -> np.ndarray:
         """Volume ratio J_th of free thermal expansion from T_r to T: ``exp(3 alpha (T - T_r) / s(T))``.

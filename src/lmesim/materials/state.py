@@ -12,7 +12,11 @@ field              shape        meaning (SI)
 ``free_energy``    (m,)         Helmholtz free energy W per reference volume, J/m^3
 ``F_prev``         (m, 3, 3)    deformation gradient at the start of the step
 ``T_prev``         (m,)         temperature at the start of the step, K
-``dissipation``    (m,)         cumulated dissipated energy, J/m^3
+``dissipation``    (m,)         cumulated heat released by plastic flow, J/m^3 (the
+                                dissipated energy with variational heating)
+``heat_rate``      (m,)         heat-source rate of the last committed step,
+                                ``heat_source / dt``, W/m^3: the lagged explicit source
+                                of the next step with Taylor-Quinney heating
 =================  ===========  ==================================================
 
 :meth:`ConstitutiveUpdate.evaluate` returns the incremental energy density and all its
@@ -32,7 +36,7 @@ from lmesim.materials.conduction import ConductionTerms, conduction_terms
 from lmesim.materials.material import Material
 from lmesim.materials.update import BAD_JACOBIAN, MODULI_VANISH, NOT_CONVERGED, update_many, update_serial
 
-STATE_FIELDS = ("Fp", "p", "rho_eta", "free_energy", "F_prev", "T_prev", "dissipation")
+STATE_FIELDS = ("Fp", "p", "rho_eta", "free_energy", "F_prev", "T_prev", "dissipation", "heat_rate")
 
 #: Below this many points the serial kernel is used (thread start-up costs more).
 PARALLEL_THRESHOLD = 256
@@ -54,6 +58,24 @@ class UpdateResult:
     come along. With a temperature gradient, ``conduction`` holds the ``-dt chi`` term of the
     pointwise potential (value, gradient, Fourier flux, conduction block): the whole pointwise
     potential is then ``value + conduction.value``.
+
+    Heat of the step (J/m^3 per reference volume, (m,) each):
+
+    ``plastic_work``
+        ``tau_Mises dp``, the plastic work of the step (Kirchhoff Mises stress at n+1).
+    ``heat_source``
+        the heat released by the plastic flow of the step. Variational heating: the
+        dissipated energy (``step_dissipation``), already inside ``value`` and ``dWdT``
+        (do not add it again). Classic Taylor-Quinney heating
+        (``ConstitutiveUpdate.explicit_heating``): ``beta_TQ * plastic_work``, **not** in
+        the potential. A coupled solver adds it to the pointwise potential as
+        ``+ H (T - T_n) / T_n`` (thermal residual ``+ H / T_n``, the form the variational
+        dissipation takes). Taken from the current iterate, ``H`` depends on ``(F, T)`` and
+        the tangent loses its symmetry (and needs ``dH/dF``, ``dH/dT``, not provided);
+        taken from the last converged step (``store["heat_rate"] * dt``, lagged by one
+        step, first order in ``dt``), it is a known source and the tangent stays exact and
+        symmetric. The homogeneous driver solves it implicitly (one point, finite-difference
+        Jacobian of ``H``).
     """
 
     value: np.ndarray
@@ -70,7 +92,10 @@ class UpdateResult:
     mises_kirchhoff: np.ndarray
     dp: np.ndarray
     status: np.ndarray
+    plastic_work: np.ndarray
+    heat_source: np.ndarray
     conduction: ConductionTerms | None = None
+    dt: float = 0.0
 
     def cauchy(self, F: np.ndarray) -> np.ndarray:
         """Cauchy stress sigma = P F^T / det F, (m, 3, 3) Pa."""
@@ -84,6 +109,10 @@ class ConstitutiveUpdate:
         self.material = material
         self._elastic = material.pack()
         self._flow = material.flow.pack()
+        #: True with classic Taylor-Quinney heating: ``UpdateResult.heat_source`` is not part of
+        #: the potential and the caller must add it (see :class:`UpdateResult`).
+        self.explicit_heating = material.explicit_heating
+        self._beta_tq = material.taylor_quinney_coefficient
 
     def init_state(self, store: FieldStore, temperature_K: np.ndarray | float) -> None:
         """Attach the state fields: undeformed, no plastic strain, at the given temperature."""
@@ -97,6 +126,7 @@ class ConstitutiveUpdate:
         store.add("F_prev", eye.copy())
         store.add("T_prev", T.copy())
         store.add("dissipation", np.zeros(m))
+        store.add("heat_rate", np.zeros(m))
         res = self.evaluate(store, eye, T, dt=1.0)
         self._check(res, "initial state")
         store["rho_eta"][:] = res.rho_eta
@@ -125,10 +155,12 @@ class ConstitutiveUpdate:
         if grad_T is not None:
             conduction = conduction_terms(np.asarray(grad_T, dtype=float).reshape(m, 3), store["F_prev"],
                                           store["T_prev"], self.material.conductivity_W_mK, dt)
+        work = sc[:, 7] * sc[:, 8]
+        heat = self._beta_tq * work if self.explicit_heating else sc[:, 6]
         return UpdateResult(value=sc[:, 0], P=P, A=A, dPdT=dPdT, dWdT=sc[:, 1], d2WdT2=sc[:, 2], Fp=Fp,
                             p=sc[:, 3], rho_eta=sc[:, 4], free_energy=sc[:, 5], step_dissipation=sc[:, 6],
                             mises_kirchhoff=sc[:, 7], dp=sc[:, 8], status=sc[:, 9].astype(np.int64),
-                            conduction=conduction)
+                            plastic_work=work, heat_source=heat, conduction=conduction, dt=float(dt))
 
     @staticmethod
     def _check(res: UpdateResult, when: str) -> None:
@@ -150,4 +182,5 @@ class ConstitutiveUpdate:
         store["free_energy"][:] = res.free_energy
         store["F_prev"][:] = F
         store["T_prev"][:] = T
-        store["dissipation"][:] += res.step_dissipation
+        store["dissipation"][:] += res.heat_source
+        store["heat_rate"][:] = res.heat_source / res.dt if res.dt > 0.0 else 0.0

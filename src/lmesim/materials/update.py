@@ -23,6 +23,14 @@ the spectral calculus of symmetric functions of its eigenvalues; the second deri
 include the implicit dependence of ``dp`` on ``(F, T)``, so they are the exact
 (consistent) Hessian of ``W_n`` and symmetric by construction.
 
+With classic Taylor-Quinney heating (``elastic[HEATING] = 1``, ``Material.heating =
+"taylor_quinney"``) the dissipated parts are not thermally scaled: ``T/T_n`` is replaced by
+1, so ``D`` and ``psi*_v`` are evaluated at ``T_n`` and carry no ``T``-dependence. The
+``T``-stationarity of ``W_n`` is then the entropy balance without a source,
+``rho0 T_n (eta - eta_n) = 0``; the caller adds the heat source ``beta_TQ tau_Mises dp``
+(:class:`lmesim.materials.state.UpdateResult`). The potential and its Hessian stay exact
+and symmetric for what they contain.
+
 Units: Pa (= J/m^3) for energies per reference volume, K, s.
 """
 
@@ -35,8 +43,9 @@ import numpy as np
 
 from lmesim.materials.flow_stress import frozen_terms, law_terms
 
-#: Indices into the packed elastic/thermal parameter vector (see Material.pack).
-MU, KAPPA, ALPHA, C_E, T_REF, RHO_C, KAPPA0 = range(7)
+#: Indices into the packed elastic/thermal parameter vector (see Material.pack). HEATING is
+#: 0 for the variational heating, 1 for the classic Taylor-Quinney form (see below).
+MU, KAPPA, ALPHA, C_E, T_REF, RHO_C, KAPPA0, HEATING = range(8)
 SQ32 = math.sqrt(1.5)
 
 #: status codes of the update
@@ -110,7 +119,11 @@ def _mm(a: np.ndarray, b: np.ndarray, out: np.ndarray, ta: bool = False) -> np.n
 
 @nb.njit(cache=True)
 def _plastic_terms(dp, r, s, mu, T, Tn, dt, pn, kinds, params, frozen):
-    """Objective derivative f = dE/d(dp) and curvature E_dd at dp, plus the pieces reused later."""
+    """Objective derivative f = dE/d(dp) and curvature E_dd at dp, plus the pieces reused later.
+
+    T is the temperature that scales the dissipation (T of the step, or T_n for the
+    classic Taylor-Quinney heating, where the scaling is 1).
+    """
     q = T * dp / (Tn * dt)
     Wp, D, V = law_terms(kinds, params, frozen, pn + dp, q)
     ratio = T / Tn
@@ -153,6 +166,9 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
     N = dev / r if r > 0.0 else np.zeros(3)
     s = 1.0 - c_e * (T - Tr)
     s_T = -c_e
+    # classic Taylor-Quinney heating: the dissipation is not scaled by T / T_n (Tq = T_n)
+    classic = elastic[HEATING] != 0.0
+    Tq = T_n if classic else T
 
     # the laws give true (Cauchy-like) stresses: scale their energies from the thermally
     # dilated volume to the reference one, J_th = exp(v), v = 3 alpha (T - T_r) / s(T)
@@ -166,7 +182,7 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
     # --- scalar return map: minimise over dp >= 0 (safeguarded Newton on a monotone f)
     status = OK
     dp = 0.0
-    f0, fd0, Wp, D, V, q = _plastic_terms(0.0, r, s, mu, T, T_n, dt, p_n, kinds, params, frozen)
+    f0, fd0, Wp, D, V, q = _plastic_terms(0.0, r, s, mu, Tq, T_n, dt, p_n, kinds, params, frozen)
     plastic = f0 < 0.0 and r > 0.0
     if plastic:
         # Newton on u = log(dp), safeguarded by bisection: f(e^u) is smooth in u even for
@@ -178,7 +194,7 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
         x = -f0 / fd0 if fd0 > 0.0 else 0.0
         u = math.log(x) if 0.0 < x < hi else u_hi - 1.0
         converged = False
-        f, fd, Wp, D, V, q = _plastic_terms(math.exp(u_lo), r, s, mu, T, T_n, dt, p_n, kinds, params, frozen)
+        f, fd, Wp, D, V, q = _plastic_terms(math.exp(u_lo), r, s, mu, Tq, T_n, dt, p_n, kinds, params, frozen)
         if f >= 0.0:  # the flow is below e^-70 of the full relaxation: negligible
             u = u_lo
             converged = True
@@ -186,7 +202,7 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
             if converged:
                 break
             x = math.exp(u)
-            f, fd, Wp, D, V, q = _plastic_terms(x, r, s, mu, T, T_n, dt, p_n, kinds, params, frozen)
+            f, fd, Wp, D, V, q = _plastic_terms(x, r, s, mu, Tq, T_n, dt, p_n, kinds, params, frozen)
             if abs(f) <= 1e-15 * tau_tr:
                 converged = True
                 break
@@ -203,7 +219,7 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
         dp = math.exp(u)
         if not converged:  # converged exits leave the terms evaluated at dp already
             status = NOT_CONVERGED
-            f, fd, Wp, D, V, q = _plastic_terms(dp, r, s, mu, T, T_n, dt, p_n, kinds, params, frozen)
+            f, fd, Wp, D, V, q = _plastic_terms(dp, r, s, mu, Tq, T_n, dt, p_n, kinds, params, frozen)
     D_n = law_terms(kinds, params, frozen, p_n, 0.0)[1][0]
 
     # --- reduced energy in (r, theta, T) and its derivatives
@@ -212,23 +228,26 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
     Wvol = 0.5 * kappa * theta * theta
     W_T_cap = rho_c * ((T - Tr) - T * math.log(T / Tr))
     W_new = s * (Wdev + Wvol) - 3.0 * kappa0 * alpha * (T - Tr) * theta + Wp[0] + W_T_cap
-    ratio = T / T_n
+    ratio = Tq / T_n
     dissip = (D[0] - D_n) + dp * V[1]           # energy dissipated in the step, J/m^3
     value = W_new - W_n + rho_eta_n * (T - T_n) + ratio * (D[0] - D_n) + dt * V[0]
     dW_dT = s_T * (Wdev + Wvol) - 3.0 * kappa0 * alpha * theta + Wp[3] - rho_c * math.log(T / Tr)
-    E_T = dW_dT + rho_eta_n + dissip / T_n
+    E_T = dW_dT + rho_eta_n
     E_TT = Wp[5] - rho_c / T
-    if plastic:
-        E_TT += dp * dp * V[2] / (T_n * T_n * dt)
+    if not classic:
+        E_T += dissip / T_n
+        if plastic:
+            E_TT += dp * dp * V[2] / (T_n * T_n * dt)
     W_r = 2.0 * s * mu * re
     W_rr = 2.0 * s * mu
     W_rT = 2.0 * s_T * mu * re
     W_TT = E_TT
     if plastic:
         E_rd = -2.0 * s * mu * SQ32
-        E_dd = 3.0 * s * mu + Wp[2] + ratio * (D[2] + V[2] * T / (T_n * dt))
-        E_dT = (-2.0 * s_T * mu * SQ32 * re + Wp[4] + (D[1] + V[1]) / T_n
-                + ratio * V[2] * dp / (T_n * dt))
+        E_dd = 3.0 * s * mu + Wp[2] + ratio * (D[2] + V[2] * Tq / (T_n * dt))
+        E_dT = -2.0 * s_T * mu * SQ32 * re + Wp[4]
+        if not classic:
+            E_dT += (D[1] + V[1]) / T_n + ratio * V[2] * dp / (T_n * dt)
         W_rr -= E_rd * E_rd / E_dd
         W_rT -= E_rd * E_dT / E_dd
         W_TT -= E_dT * E_dT / E_dd
