@@ -34,8 +34,13 @@ class BodyBasis:
         ``sf.grads`` without correction and in the symmetric variant)
     hoop : (nnz,) ``N_a / r`` at the material points (axisymmetric), else zeros
     boundary : values at the boundary quadrature points
-    correction : False (none), True (test-side correction, Petrov-Galerkin) or
-        "symmetric" (one linearly consistent corrected gradient on both sides)
+    correction : "symmetric" (default: one linearly consistent corrected gradient on both
+        sides; conserves force and energy to round-off and converges at second order),
+        True (test-side correction, Petrov-Galerkin: passes the patch test but does NOT
+        conserve: its corrected test gradients do not sum to zero at a point, so the
+        reactions miss the applied load and heat is created; it does not converge on
+        perturbed sets with natural boundaries, ``tests/physics/test_balance.py``) or
+        False (none: conserves, but fails the patch test on irregular sets)
     """
 
     disc: Discretization
@@ -53,7 +58,7 @@ class BodyBasis:
         gamma: float = 1.8,
         support_tol: float = DEFAULT_SUPPORT_TOL,
         newton_tol: float = DEFAULT_NEWTON_TOL,
-        correction: bool | str = True,
+        correction: bool | str = "symmetric",
     ) -> BodyBasis:
         """Evaluate the basis at the material points (host vertices always neighbours)."""
         basis = LMEBasis(disc.nodes, gamma, support_tol, newton_tol)
