@@ -32,6 +32,15 @@ DEFAULT_POINTS = {1: 3, 2: 3, 3: 4}
 #: Default of ``[geometry] max_nodes``: larger node sets are refused unless the case raises it.
 DEFAULT_MAX_NODES = 1_000_000
 
+#: Largest coordinate magnitude accepted, m (beyond it squared distances lose meaning; a guard
+#: against a mistyped exponent or a mesh drawn in another unit).
+MAX_COORDINATE_M = 1.0e6
+
+
+def _perturbation(v: Any) -> str | None:
+    return None if 0.0 <= v < 0.5 else "must be in [0, 0.5)"
+
+
 GEOMETRY = {
     "shape": Key(str, REQUIRED, "segment | rectangle | box | rz_section | mesh", one_of(*SHAPES)),
     "kind": Key(str, "planar", "planar | axisymmetric (rz_section is always axisymmetric)",
@@ -43,8 +52,7 @@ GEOMETRY = {
     "r_outer_m": Key(float, None, "outer radius of an rz_section, m", positive),
     "z0_m": Key(float, 0.0, "lower end of an rz_section, m"),
     "length_m": Key(float, None, "axial length of an rz_section, m", positive),
-    "perturbation": Key(float, 0.0, "random node offset as a fraction of the spacing, [0, 0.5)",
-                        in_range(0.0, 0.5 - 1e-12, closed=True)),
+    "perturbation": Key(float, 0.0, "random node offset as a fraction of the spacing, [0, 0.5)", _perturbation),
     "seed": Key(int, 0, "random seed of the perturbation (integer >= 0)", non_negative),
     "file": Key(str, None, "mesh file (Gmsh .msh or any meshio format), relative to the case file"),
     "points_per_simplex": Key(int, None, "material points per simplex: 1, 2, 3, 4 (1D); 1, 3, 4, 6 (2D); 1, 4 "
@@ -154,11 +162,23 @@ class MeshAnalysis(Analysis):
             raise case.error(f"[geometry] points_per_simplex = {g['points_per_simplex']} is not available in "
                              f"{dim}D (use {', '.join(map(str, SUPPORTED_POINTS[dim]))})")
         if shape == "mesh":
+            if not g["file"].strip():
+                raise case.error("[geometry] file is empty: name the mesh file (relative to the case file)")
             path = (case.path.parent / g["file"]).resolve()
-            if not g["file"].strip() or not path.is_file():
+            if path.is_dir():
+                raise case.error(f"[geometry] file = {g['file']!r}: {path} is a directory, not a mesh file")
+            if not path.is_file():
                 raise case.error(f"[geometry] file = {g['file']!r}: mesh file {path} not found")
             g["file"] = str(path)
         else:
+            if shape == "rz_section":
+                reach = {"r_outer_m": g["r_outer_m"], "length_m": abs(g["z0_m"]) + g["length_m"]}
+            else:
+                reach = {"size_m": max(abs(o) + s for o, s in zip(g["origin_m"], g["size_m"], strict=False))}
+            for key, extent in reach.items():
+                if extent > MAX_COORDINATE_M:
+                    raise case.error(f"[geometry] {key} = {g[key]!r} puts the body {extent:.3g} m from the origin, "
+                                     f"beyond {MAX_COORDINATE_M:g} m (coordinates are in metres)")
             estimate = math.prod(int(v) + 1 for v in g["divisions"])
             if estimate > g["max_nodes"]:
                 raise case.error(f"[geometry] divisions = {g['divisions']} make {estimate:.3g} nodes, more than "
@@ -179,6 +199,10 @@ class MeshAnalysis(Analysis):
                 nodes, simplices = read_mesh(g["file"])
             except InputError as exc:
                 raise self.case.error(f"[geometry] file = {g['file']!r}: {exc}") from None
+            extent = float(np.abs(nodes).max()) if nodes.size else 0.0
+            if extent > MAX_COORDINATE_M:
+                raise self.case.error(f"[geometry] file = {g['file']!r}: a node lies {extent:.3g} m from the origin, "
+                                      f"beyond {MAX_COORDINATE_M:g} m (coordinates are in metres)")
             if nodes.shape[0] > g["max_nodes"]:
                 raise self.case.error(f"[geometry] file has {nodes.shape[0]} nodes, more than max_nodes = "
                                       f"{g['max_nodes']} (raise [geometry] max_nodes to run it)")

@@ -108,6 +108,23 @@ def _non_finite(v: Any) -> bool:
     return False
 
 
+#: Largest integer magnitude accepted (TOML integers are 64-bit signed).
+MAX_INT = 2**63 - 1
+
+
+def _too_large(v: Any) -> bool:
+    """True when an integer, or any integer inside a list or a time table, exceeds 64 bits."""
+    if isinstance(v, bool):
+        return False
+    if isinstance(v, int):
+        return abs(v) > MAX_INT
+    if isinstance(v, list):
+        return any(_too_large(x) for x in v)
+    if isinstance(v, Mapping):
+        return any(_too_large(x) for x in v.values())
+    return False
+
+
 def _type_name(kind: type | tuple[type, ...]) -> str:
     kinds = kind if isinstance(kind, tuple) else (kind,)
     names = {bool: "true/false", int: "an integer", float: "a number", str: "a string",
@@ -152,6 +169,8 @@ def validate_table(table: Mapping[str, Any], spec: Mapping[str, Key], where: str
         value = table[key]
         if not _matches(value, ks.kind):
             raise CaseError(f"{source}: {where} {key} = {value!r} must be {_type_name(ks.kind)} ({ks.doc})")
+        if _too_large(value):
+            raise CaseError(f"{source}: {where} {key}: an integer is too large (beyond 64 bits) ({ks.doc})")
         if _non_finite(value):
             raise CaseError(f"{source}: {where} {key} = {value!r} must be finite (no nan or inf) ({ks.doc})")
         if isinstance(value, int) and not isinstance(value, bool) and ks.kind is float:

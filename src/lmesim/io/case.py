@@ -10,6 +10,7 @@ and returns a :class:`~lmesim.core.case.Case` or raises
 
 from __future__ import annotations
 
+import difflib
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -56,6 +57,8 @@ def read_toml(path: Path) -> dict[str, Any]:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise CaseError(f"{src}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise CaseError(f"{src}: not a case file: arrays or tables are nested too deeply") from None
 
 
 def _elsewhere(section: str, here: type[Analysis]) -> dict[str, str]:
@@ -94,7 +97,10 @@ def load_case(path: str | Path, overrides: dict[str, dict[str, Any]] | None = No
     known = analyses()
     cls = known.get(case_table["analysis"])
     if cls is None:
-        raise CaseError(f"{src}: [case] analysis = {case_table['analysis']!r} must be one of {', '.join(known)}")
+        close = difflib.get_close_matches(case_table["analysis"], list(known), n=1, cutoff=0.6)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise CaseError(f"{src}: [case] analysis = {case_table['analysis']!r} must be one of "
+                        f"{', '.join(known)}{hint}")
     every_section = {s for c in known.values() for s in c.sections} | {"case", "output", "material"}
     every_array = {a for c in known.values() for a in c.arrays} | {"bc"}
     own_arrays = set(cls.arrays) | ({"bc"} if cls.bc_types else set())
@@ -139,7 +145,9 @@ def load_case(path: str | Path, overrides: dict[str, dict[str, Any]] | None = No
     for i, bc in enumerate(_array(raw, "bc", src)):
         where = f"[[bc]] #{i + 1}"
         kind = bc.get("type")
-        if kind not in cls.bc_types:
+        if "type" not in bc:
+            raise CaseError(f"{src}: missing key 'type' in {where} (use {', '.join(cls.bc_types)})")
+        if not isinstance(kind, str) or kind not in cls.bc_types:
             raise CaseError(f"{src}: {where} type = {kind!r} does not apply to a {cls.name} analysis "
                             f"(use {', '.join(cls.bc_types)})")
         body = {k: v for k, v in bc.items() if k != "type"}
