@@ -247,8 +247,7 @@ class MeshAnalysis(Analysis):
         except InputError as exc:
             raise case.error(f"[[probe]] {exc}") from None
         try:
-            nodal = getattr(self.bb, "node_shape_functions", None)
-            self.node_sf = nodal() if nodal is not None else _legacy_node_operator(self.bb)
+            self.node_sf = self.bb.node_shape_functions()
         except InputError as exc:
             raise case.error(f"[basis] nodal output: {exc}") from None
         self.build_model()
@@ -304,14 +303,3 @@ def nodal_average(disc: Discretization, values: np.ndarray) -> np.ndarray:
         np.add.at(count, disc.simplices[:, v], 1.0)
     return total / np.maximum(count, 1.0)
 
-
-def _legacy_node_operator(bb: BodyBasis) -> ShapeFunctions:
-    """Shape functions at the nodes, nudged into an adjacent simplex (kept until the basis offers its own)."""
-    disc = bb.disc
-    host = np.full(disc.n_nodes, -1, dtype=np.int64)
-    for v in range(disc.dim + 1):
-        host[disc.simplices[:, v]] = np.arange(len(disc.simplices))
-    verts = disc.simplices[host]
-    centroid = disc.nodes[verts].mean(axis=1)
-    inside = disc.nodes + 1e-9 * (centroid - disc.nodes)
-    return bb.basis.evaluate(inside, disc.simplex_h[host], required=verts)

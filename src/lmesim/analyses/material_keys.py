@@ -8,7 +8,7 @@ always allowed. SI units: kg/m^3, W/(m K), J/(kg K), Pa, 1/K, K.
 from __future__ import annotations
 
 from lmesim.core.case import Case
-from lmesim.core.schema import Key, in_range, non_negative, positive
+from lmesim.core.schema import Key, in_range, non_negative, one_of, positive
 
 MATERIAL = {
     "preset": Key(str, None, "shipped material (docs/materials.md); the keys below override it"),
@@ -25,6 +25,12 @@ MATERIAL = {
     "dissipated_fraction": Key(float, None, "dissipated share of the rate-independent plastic work, [0, 1] "
                                "(the variational split; applies to every flow-stress domain)",
                                in_range(0.0, 1.0, closed=True)),
+    "heating": Key(str, None, "heat source of plastic flow: \"variational\" (default: the dissipation of the "
+                   "incremental potential, split by dissipated_fraction) | \"taylor_quinney\" (classic: "
+                   "beta tau_Mises dp including the rate part, as explicit codes; docs/materials.md)",
+                   one_of("variational", "taylor_quinney")),
+    "taylor_quinney_coefficient": Key(float, None, "beta of heating = \"taylor_quinney\", [0, 1] (default 0.9)",
+                                      in_range(0.0, 1.0, closed=True)),
     "flow_stress": Key(list, None, "flow-stress law: [[material.flow_stress]] tables, one per temperature domain"),
 }
 

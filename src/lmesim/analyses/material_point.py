@@ -22,7 +22,15 @@ from lmesim.core.case import Case, time_value
 from lmesim.core.errors import CaseError, SolverError
 from lmesim.core.outputs import FieldFrame, PlotRequest
 from lmesim.core.schema import REQUIRED, Key, at_least, in_range, label, one_of, positive, validate_table
-from lmesim.materials.driver import QUANTITIES, History, Loading, run_material_point
+from lmesim.materials.driver import (
+    QUANTITIES,
+    DriverError,
+    History,
+    Loading,
+    history_of,
+    iterate_material_point,
+    step_times,
+)
 from lmesim.materials.flow_stress import MODEL_KINDS, PARAMETERS
 from lmesim.materials.material import FlowDomain, FlowStress, Material, MaterialError
 from lmesim.materials.presets import preset
@@ -64,7 +72,8 @@ TIME = {
 }
 
 _THERMOELASTIC = ("density_kg_m3", "young_Pa", "poisson", "heat_capacity_J_kgK", "conductivity_W_mK",
-                  "expansion_1_K", "reference_temperature_K", "modulus_temperature_coefficient_1_K")
+                  "expansion_1_K", "reference_temperature_K", "modulus_temperature_coefficient_1_K", "heating",
+                  "taylor_quinney_coefficient")
 
 
 def _flow_from_tables(tables: Any, src: str) -> FlowStress:
@@ -179,6 +188,7 @@ class MaterialPoint(Analysis):
         case = self.case
         self.material = build_material(case, case.src)
         self.runs = _loadings(case, case.src)
+        self._materials = [self._variant_material(beta) for _, _, beta in self.runs]
         from lmesim.analyses.thermal import check_time
 
         self._n_steps = check_time(case, case["time"])
@@ -194,21 +204,57 @@ class MaterialPoint(Analysis):
         return self._n_steps
 
     def steps(self) -> Iterator[Step]:
+        """All variants in lockstep on the shared time grid: one Step per time, written as it comes.
+
+        A variant that fails stops (its later rows are NaN) while the others go on; the
+        run then ends with a SolverError naming each failed variant, step and time.
+        """
         tcfg = self.case["time"]
-        self.histories: list[tuple[str, History, Material]] = []
-        for name, loading, beta in self.runs:
-            mat = self.material
-            if beta is not None:
-                mat = dataclasses.replace(mat, flow=dataclasses.replace(mat.flow, domains=tuple(
-                    dataclasses.replace(d, dissipated_fraction=beta) for d in mat.flow.domains)))
-            self.histories.append((name, run_material_point(mat, loading, tcfg["end_s"], tcfg["dt_s"]), mat))
-        n_rows = max(len(h.time_s) for _, h, _ in self.histories)
-        longest = max((h for _, h, _ in self.histories), key=lambda h: len(h.time_s))
-        for k in range(n_rows):
-            yield Step(k, float(longest.time_s[k]), k)
-        failed = [(n, h) for n, h, _ in self.histories if h.status != "completed"]
+        times = step_times(tcfg["end_s"], tcfg["dt_s"])
+        self._n_steps = len(times) - 1
+        self._rows: list[list[dict[str, float]]] = [[] for _ in self.runs]
+        self._times: list[list[float]] = [[] for _ in self.runs]
+        self._messages: list[str] = ["" for _ in self.runs]
+        iterators = [iterate_material_point(mat, loading, tcfg["end_s"], tcfg["dt_s"])
+                     for mat, (_, loading, _) in zip(self._materials, self.runs, strict=True)]
+        active = [True] * len(iterators)
+        for k, t in enumerate(times):
+            for v, it in enumerate(iterators):
+                if not active[v]:
+                    continue
+                try:
+                    t_v, row = next(it)
+                except DriverError as exc:
+                    active[v] = False
+                    self._messages[v] = str(exc)
+                    log.warning("%s: %s", self.runs[v][0] or self.case.name, exc)
+                    continue
+                self._times[v].append(t_v)
+                self._rows[v].append(row)
+            if not any(active):
+                break
+            yield Step(k, float(t), k)
+        failed = [(self.runs[v][0] or self.case.name, m) for v, m in enumerate(self._messages) if m]
         if failed:
-            raise SolverError("; ".join(f"{n or self.case.name}: {h.message}" for n, h in failed))
+            raise SolverError("; ".join(f"{n}: {m}" for n, m in failed))
+
+    def _variant_material(self, beta: float | None) -> Material:
+        mat = self.material
+        if beta is None:
+            return mat
+        try:
+            return dataclasses.replace(mat, flow=dataclasses.replace(mat.flow, domains=tuple(
+                dataclasses.replace(d, dissipated_fraction=beta) for d in mat.flow.domains)))
+        except MaterialError as exc:
+            raise self.case.error(f"[[variant]] dissipated_fraction: {exc}") from None
+
+    @property
+    def histories(self) -> list[tuple[str, History, Material]]:
+        """(variant name, history so far, material) of every variant."""
+        if not hasattr(self, "_rows"):
+            return []
+        return [(name, history_of(self._times[v], self._rows[v]), self._materials[v])
+                for v, (name, _, _) in enumerate(self.runs)]
 
     def _suffixes(self) -> list[str]:
         names = [v["name"] for v in self.case.variants] or [""]
@@ -217,23 +263,26 @@ class MaterialPoint(Analysis):
     def history_columns(self) -> list[str]:
         return [f"{q}{s}" for s in self._suffixes() for q in QUANTITIES]
 
+    def _latest(self, k: int) -> list[dict[str, float] | None]:
+        return [rows[k] if k < len(rows) else None for rows in self._rows]
+
     def history_row(self, step: Step) -> list[float]:
-        k = step.state
         row: list[float] = []
-        for _, h, _ in self.histories:
-            row += [h[q][k] if k < len(h.time_s) else np.nan for q in QUANTITIES]
+        for r in self._latest(step.state):
+            row += [r[q] if r is not None else np.nan for q in QUANTITIES]
         return row
 
     def frame(self, step: Step) -> FieldFrame:
-        k = step.state
-        x = np.zeros((len(self.histories), 3))
-        x[:, 0] = np.arange(len(self.histories))
-        data = {q: np.array([h[q][min(k, len(h.time_s) - 1)] for _, h, _ in self.histories]) for q in QUANTITIES}
+        n = len(self._rows)
+        x = np.zeros((n, 3))
+        x[:, 0] = np.arange(n)
+        last = [rows[min(step.state, len(rows) - 1)] if rows else None for rows in self._rows]
+        data = {q: np.array([r[q] if r is not None else np.nan for r in last]) for q in QUANTITIES}
         return FieldFrame(step.time_s, x, data)
 
     def metrics(self, last: Step | None) -> dict[str, float]:
         metrics: dict[str, float] = {}
-        for (_name, h, mat), s in zip(getattr(self, "histories", []), self._suffixes(), strict=False):
+        for (_name, h, mat), s in zip(self.histories, self._suffixes(), strict=False):
             if len(h.time_s) == 0:
                 continue
             # self-check: |tau_Mises / J_th / sigma_y(p, pdot, T) - 1| once p > 1 % (the first plastic
@@ -254,7 +303,7 @@ class MaterialPoint(Analysis):
                 "path": self.case["loading"]["path"], "variants": [v["name"] for v in self.case.variants]}
 
     def plots(self, history: Any, last: Step | None) -> list[PlotRequest]:
-        return _plots(self.case, getattr(self, "histories", []))
+        return _plots(self.case, self.histories)
 
 
 def _plots(case: Case, histories: list[tuple[str, History, Material]]) -> list[PlotRequest]:

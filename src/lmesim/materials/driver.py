@@ -23,7 +23,7 @@ Units: s, K, Pa, J/m^3 (per reference volume).
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -83,44 +83,75 @@ class History:
         return self.values[name]
 
 
-def run_material_point(material: Material, loading: Loading, end_s: float, dt_s: float,
-                       max_iterations: int = 30) -> History:
-    """Drive one material point from t = 0 to ``end_s`` in steps of ``dt_s``.
+def iterate_material_point(material: Material, loading: Loading, end_s: float, dt_s: float,
+                           max_iterations: int = 30) -> Iterator[tuple[float, dict[str, float]]]:
+    """Drive one material point from t = 0 to ``end_s`` in steps of ``dt_s``, one step at a time.
 
-    A failure (no Newton convergence, update failure) stops the run and returns the
-    history so far with ``status = "failed"`` and a message naming the time.
+    Yields ``(t, row)`` for the initial state and after each step, ``row`` holding every
+    quantity of :data:`QUANTITIES`, so that a caller can write each step as it comes.
+
+    Raises
+    ------
+    DriverError
+        when a step fails (no Newton convergence, update failure); the message names the
+        step and the time. The rows yielded before stay valid.
     """
     update = ConstitutiveUpdate(material)
     store = FieldStore(1)
     T = float(loading.temperature(0.0))
     update.init_state(store, T)
-    n_steps = max(1, int(np.ceil(end_s / dt_s - 1e-9)))
-    times = np.linspace(0.0, n_steps * dt_s, n_steps + 1)
-    times[-1] = end_s
+    times = step_times(end_s, dt_s)
     # start stress-free: free thermal expansion from T_r to the initial temperature
     free_expansion = Loading("uniaxial_stress", "imposed", lambda _t: T, stress=lambda _t: 0.0)
     F0, _, _, res0 = _solve_step(update, store, free_expansion, np.eye(3), T, 0.0, 0.0, dt_s, max_iterations, None)
     update.commit(store, F0[None], np.array([T]), res0)
     F = F0.copy()
     strain = 0.0
-    rows = [_row(update, store, F, T, 0.0, 0.0, 0.0, None, material)]
-    t_done = [0.0]
-    status, message = "completed", ""
+    yield 0.0, _row(update, store, F, T, 0.0, 0.0, 0.0, None, material)
     plastic_work = 0.0
     for step in range(1, len(times)):
         t, dt = times[step], times[step] - times[step - 1]
         try:
             F, T, strain, res = _solve_step(update, store, loading, F, T, strain, t, dt, max_iterations, F0)
         except (DriverError, ConstitutiveError) as exc:
-            status, message = "failed", f"step {step}, t = {t:.6g} s: {exc} (kept {step - 1} steps)"
-            log.warning(message)
-            break
+            raise DriverError(f"step {step}, t = {t:.6g} s: {exc} (kept {step - 1} steps)") from None
         plastic_work += float(res.plastic_work[0])
         update.commit(store, F[None], np.array([T]), res)
-        rows.append(_row(update, store, F, T, strain, float(res.dp[0]) / dt, plastic_work, res, material))
-        t_done.append(t)
+        yield float(t), _row(update, store, F, T, strain, float(res.dp[0]) / dt, plastic_work, res, material)
+
+
+def step_times(end_s: float, dt_s: float) -> np.ndarray:
+    """The time grid of a material-point run: constant steps ``dt_s``, the last one landing on ``end_s``."""
+    n_steps = max(1, int(np.ceil(end_s / dt_s - 1e-9)))
+    times = np.linspace(0.0, n_steps * dt_s, n_steps + 1)
+    times[-1] = end_s
+    return times
+
+
+def run_material_point(material: Material, loading: Loading, end_s: float, dt_s: float,
+                       max_iterations: int = 30) -> History:
+    """Drive one material point from t = 0 to ``end_s`` in steps of ``dt_s`` (all steps at once).
+
+    A failure (no Newton convergence, update failure) stops the run and returns the
+    history so far with ``status = "failed"`` and a message naming the time.
+    """
+    rows, t_done = [], []
+    status, message = "completed", ""
+    try:
+        for t, row in iterate_material_point(material, loading, end_s, dt_s, max_iterations):
+            t_done.append(t)
+            rows.append(row)
+    except DriverError as exc:
+        status, message = "failed", str(exc)
+        log.warning(message)
+    return history_of(t_done, rows, status, message)
+
+
+def history_of(times: list[float], rows: list[dict[str, float]], status: str = "completed",
+               message: str = "") -> History:
+    """A :class:`History` from recorded ``(t, row)`` pairs."""
     values = {q: np.array([r[q] for r in rows]) for q in QUANTITIES}
-    return History(np.array(t_done), values, status, message)
+    return History(np.array(times), values, status, message)
 
 
 def _controls(path: str, target: float) -> list[tuple[int, float]]:
