@@ -353,7 +353,7 @@ spatial one:
 
 ![conduction convergence](figures/conduction_convergence.png)
 
-Fitted rate: **{rate:.2f}** (expected about 2; asserted in `tests/solver/test_thermal.py`).
+Fitted rate: **{rate:.2f}** (expected about 2; asserted in `tests/solvers/test_thermal.py`).
 
 ## Linear elasticity against analytic solutions
 
