@@ -323,7 +323,7 @@ example `examples/patch_test.toml` (irregular, gamma 8.02, 3 points) gives {patc
 
 `examples/conduction_plate.toml`: 0.30 m x 0.10 m, rho 7850 kg/m^3, k 46 W/(m K),
 c 500 J/(kg K), 293.15 K initially, x = 0 held at 793.15 K, 7200 s; 30 x 10
-divisions (341 nodes, 1800 material points), gamma 1.8, corrected gradients,
+divisions (341 nodes, 1800 material points), gamma 1.8, symmetric corrected gradients (the default),
 backward Euler from dt = 0.2 s growing by 1.1 up to 10 s (752 steps). Reference:
 the exact Fourier series of a slab with one face fixed and the other insulated.
 
@@ -339,9 +339,10 @@ mid-line): **{plate_err:.2f} K = {plate_pct:.2f} % of the 500 K rise** (requirem
 The coarse 15 x 5 set misses the 1 % mark in the first seconds, when the imposed
 step is sharper than its spacing can carry (the thesis saw a "small difference"
 on its coarse set too). At 30 x 10, regular or perturbed by 0.2 spacing, with 1,
-3 or 6 material points per triangle, every configuration stays inside 1 %; the
-strongly perturbed set (0.4 spacing) peaks at about 1.1 % in the first seconds,
-then falls back inside. All curves are on the exact ones after the first minute.
+3 or 6 material points per triangle, every configuration stays inside 1 %, the
+strongly perturbed set (0.4 spacing) included (with the test-side correction, the
+default before the symmetric one, it peaked at 1.1 % in the first seconds). All
+curves are on the exact ones after the first minute.
 
 ### Spatial convergence
 
@@ -359,7 +360,7 @@ Fitted rate: **{rate:.2f}** (expected about 2; asserted in `tests/solvers/test_t
 
 Timoshenko cantilever (plane strain, L = 8 m, D = 2 m, parabolic end shear,
 exact displacements on the clamp) and the Lamé thick cylinder (axisymmetric,
-r 0.1-0.2 m, 1 MPa internal pressure, u_z = 0 on both ends), gamma 1.8, corrected
+r 0.1-0.2 m, 1 MPa internal pressure, u_z = 0 on both ends), gamma 1.8, symmetric corrected
 gradients, 3 material points per triangle:
 
 {elastic}
