@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import argparse
 import logging
+import signal
 import sys
+import threading
 
 from lmesim import __version__
 
@@ -46,14 +48,26 @@ def _logging(verbose: bool) -> None:
         logging.getLogger(noisy).setLevel(logging.WARNING)
 
 
+def _sigterm_as_interrupt(signum, _frame):
+    raise KeyboardInterrupt("stopped by SIGTERM")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     _logging(args.verbose)
+    # SIGTERM stops like Ctrl-C (exit code 130) also while the case is read and prepared;
+    # during the steps the runner turns both into a clean stop that keeps the results
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
     try:
         return _main(args)
     except KeyboardInterrupt:
         sys.stderr.write("lmesim: interrupted\n")
         return EXIT_INTERRUPTED
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 def _main(args: argparse.Namespace) -> int:

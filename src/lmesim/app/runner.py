@@ -36,17 +36,23 @@ INPUT_ERRORS = (InputError,)
 
 @contextmanager
 def interrupt_guard() -> Iterator[dict[str, Any]]:
-    """Turn SIGINT/SIGTERM into a flag that the step loop checks (main thread only)."""
-    state: dict[str, Any] = {"signal": None}
+    """Turn SIGINT/SIGTERM into a flag that the step loop checks (main thread only).
+
+    The first signal sets ``state["signal"]``; a second one raises KeyboardInterrupt (stop
+    now) unless ``state["shielded"]`` is set, as it is while summary.json is written.
+    """
+    state: dict[str, Any] = {"signal": None, "shielded": False}
     if threading.current_thread() is not threading.main_thread():
         yield state
         return
 
     def handler(signum, _frame):
-        if state["signal"] is not None:  # a second signal: stop at once
-            raise KeyboardInterrupt
-        state["signal"] = signal.Signals(signum).name
-        log.warning("%s received: stopping after the current step", state["signal"])
+        name = signal.Signals(signum).name
+        if state["signal"] is not None and not state["shielded"]:  # a second signal: stop at once
+            raise KeyboardInterrupt(f"stopped by {name}")
+        if state["signal"] is None:
+            state["signal"] = name
+            log.warning("%s received: stopping after the current step", name)
 
     previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
@@ -89,22 +95,25 @@ def _finite(obj: Any) -> Any:
 
 def prepare(case: Case, build_basis: bool = True) -> Analysis:
     """The analysis of a validated case, prepared (InputError on bad input; nothing written)."""
+    started = time.perf_counter()
     analysis = build_analysis(case)
     analysis.check()
     analysis.prepare(build_basis)
+    log.debug("%s: %s; prepared in %.3f s (%s)", case.name, analysis.describe(), time.perf_counter() - started,
+              ", ".join(f"{k} = {v}" for k, v in analysis.summary_info().items()))
     return analysis
 
 
 def execute(analysis: Analysis, out: str | Path, progress: bool = True) -> dict[str, Any]:
     """Step a prepared analysis and write the run directory; returns the summary (also on failure)."""
     case = analysis.case
-    run = RunDirectory(out, analysis.history_columns())
     status, message = "completed", ""
     last: Step | None = None
     framed = -1
-    bar = _Progress(analysis, progress)
-    solve_started = time.perf_counter()
     with interrupt_guard() as guard:
+        run = RunDirectory(out, analysis.history_columns())
+        bar = _Progress(analysis, progress)
+        solve_started = time.perf_counter()
         try:
             for step in analysis.steps():
                 run.record(step.time_s, analysis.history_row(step))
@@ -122,36 +131,55 @@ def execute(analysis: Analysis, out: str | Path, progress: bool = True) -> dict[
             message = str(exc)
         except (RunInterrupted, KeyboardInterrupt) as exc:
             status = "interrupted"
-            message = str(exc) or "stopped by SIGINT"
+            message = str(exc) or f"stopped by {guard['signal'] or 'SIGINT'}"
         finally:
             bar.close()
-    solve_s = time.perf_counter() - solve_started
-    if status != "completed":
-        where = (f"after step {last.index} (t = {last.time_s:.6g} s)" if last is not None else "before the first step")
-        message = f"{message}; kept the results up to {where}"
-        log.error("%s: %s", case.name, message)
-        if last is not None and framed != last.index:
-            frame = analysis.frame(last)
-            if frame is not None:
-                run.write_frame(frame)
-    metrics = analysis.metrics(last)
-    if case["output"]["plots"]:
-        try:
-            from lmesim.io.plots import render
+        solve_s = time.perf_counter() - solve_started
+        log.debug("%s: %s after %d steps in %.3f s, %d frames", case.name, status, last.index if last else 0,
+                  solve_s, run.n_frames)
+        if status != "completed":
+            where = (f"after step {last.index} (t = {last.time_s:.6g} s)" if last is not None
+                     else "before the first step")
+            message = f"{message}; kept the results up to {where}"
+            log.error("%s: %s", case.name, message)
+        metrics: dict[str, Any] = {}
+        try:  # a second signal here skips the remaining outputs, never the summary
+            if status != "completed" and last is not None and framed != last.index:
+                frame = analysis.frame(last)
+                if frame is not None:
+                    run.write_frame(frame)
+            metrics = analysis.metrics(last)
+            if case["output"]["plots"]:
+                _plots(analysis, run, last)
+        except KeyboardInterrupt as exc:
+            status = "interrupted"
+            message = (f"{message + '; ' if message else ''}{str(exc) or 'stopped'} while writing the outputs "
+                       f"(some frames or plots are missing)")
+            log.error("%s: %s", case.name, message)
+        guard["shielded"] = True
+        if status == "completed" and guard["signal"] is not None:  # a signal after the last step
+            status, message = "interrupted", f"stopped by {guard['signal']} after the last step (all steps kept)"
+            log.error("%s: %s", case.name, message)
+        summary = {"case": case.name, "analysis": case.analysis, "case_file": str(case.path),
+                   "lmesim_version": __version__, **analysis.summary_info(),
+                   "steps": last.index if last is not None else 0,
+                   "end_time_s": last.time_s if (last is not None and status == "completed") else None,
+                   "last_time_s": last.time_s if last is not None else None,
+                   "solve_time_s": round(solve_s, 3), "frames": run.n_frames,
+                   "metrics": metrics, "message": message}
+        return run.finish(status, _finite(summary))
 
-            history = run.history()
-            for request in analysis.plots(history, last):
-                render(request, run.plot_path(request.filename).parent)
-        except (ValueError, RuntimeError) as exc:  # a plot must not lose the results
-            log.warning("%s: a plot could not be drawn: %s", case.name, exc)
-    summary = {"case": case.name, "analysis": case.analysis, "case_file": str(case.path),
-               "lmesim_version": __version__, **analysis.summary_info(),
-               "steps": last.index if last is not None else 0,
-               "end_time_s": last.time_s if (last is not None and status == "completed") else None,
-               "last_time_s": last.time_s if last is not None else None,
-               "solve_time_s": round(solve_s, 3), "frames": run.n_frames,
-               "metrics": metrics, "message": message}
-    return run.finish(status, _finite(summary))
+
+def _plots(analysis: Analysis, run: RunDirectory, last: Step | None) -> None:
+    """Draw the analysis's plots into the run directory; a plot that fails is logged, not fatal."""
+    try:
+        from lmesim.io.plots import render
+
+        history = run.history()
+        for request in analysis.plots(history, last):
+            render(request, run.plot_path(request.filename).parent)
+    except (ValueError, RuntimeError) as exc:  # a plot must not lose the results
+        log.warning("%s: a plot could not be drawn: %s", analysis.case.name, exc)
 
 
 def run_case(path: str | Path, out: str | Path, overrides: dict | None = None,
