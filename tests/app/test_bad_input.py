@@ -629,3 +629,18 @@ def test_unknown_name_without_suggestion(tmp_path, capsys, command, monkeypatch)
     assert main(args) == 2
     _assert_one_line(capsys.readouterr().err, "zzzzqqqq", "lmesim cases")
     assert not out.exists()
+
+
+@pytest.mark.parametrize("argv, named", [
+    (["run", "case.toml"], "--out"),
+    (["frobnicate"], "frobnicate"),
+    ([], "command"),
+    (["run", "case.toml", "--out", "o", "--fast"], "--fast"),
+], ids=["run_without_out", "unknown_command", "no_command", "unknown_option"])
+def test_usage_errors_are_one_line(tmp_path, capsys, monkeypatch, argv, named):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    assert info.value.code == 2
+    _assert_one_line(capsys.readouterr().err, named, "--help")
+    assert list(tmp_path.iterdir()) == []

@@ -21,8 +21,15 @@ log = logging.getLogger("lmesim")
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
+class _Parser(argparse.ArgumentParser):
+    """Usage errors in one line on stderr (exit code 2), like every other bad input."""
+
+    def error(self, message: str):
+        self.exit(EXIT_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="lmesim", description="Meshfree LME thermo-mechanics (SI units).")
+    p = _Parser(prog="lmesim", description="Meshfree LME thermo-mechanics (SI units).")
     p.add_argument("--version", action="version", version=f"lmesim {__version__}")
     p.add_argument("-v", "--verbose", action="store_true", help="debug logging of lmesim (not of its libraries)")
     sub = p.add_subparsers(dest="command", required=True)
