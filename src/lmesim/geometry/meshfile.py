@@ -22,6 +22,8 @@ def read_mesh(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     path = Path(path)
     if not path.is_file():
         raise GeometryError(f"mesh file {path} not found")
+    if path.stat().st_size == 0:
+        raise GeometryError(f"mesh file {path} is empty")
     import meshio  # only when a mesh file is read
 
     chatter = io.StringIO()

@@ -109,9 +109,9 @@ def load_case(path: str | Path, overrides: dict[str, dict[str, Any]] | None = No
             continue
         if section in every_section or section in every_array:
             shown = f"[[{section}]]" if section in every_array else f"[{section}]"
-            raise CaseError(f"{src}: {shown} does not apply to a {cls.name} analysis "
+            raise CaseError(f"{src}: {shown} does not apply to the {cls.name} analysis "
                             f"(it reads: {', '.join(_allowed(cls))})")
-        raise CaseError(f"{src}: unknown section [{section}] (a {cls.name} analysis reads: "
+        raise CaseError(f"{src}: unknown section [{section}] (the {cls.name} analysis reads: "
                         f"{', '.join(_allowed(cls))})")
     sections: dict[str, dict[str, Any]] = {"case": case_table}
     given: dict[str, set[str]] = {}
@@ -121,7 +121,7 @@ def load_case(path: str | Path, overrides: dict[str, dict[str, Any]] | None = No
             sections[name] = {} if name == "reference" else validate_table({}, spec, f"[{name}]", src)
             continue
         if table is None:
-            raise CaseError(f"{src}: missing section [{name}], required by a {cls.name} analysis")
+            raise CaseError(f"{src}: missing section [{name}], required by the {cls.name} analysis")
         sections[name] = validate_table(table, spec, f"[{name}]", src, _elsewhere(name, cls))
         given[name] = set(table) if isinstance(table, dict) else set()
     material = raw.get("material", {})
@@ -148,7 +148,7 @@ def load_case(path: str | Path, overrides: dict[str, dict[str, Any]] | None = No
         if "type" not in bc:
             raise CaseError(f"{src}: missing key 'type' in {where} (use {', '.join(cls.bc_types)})")
         if not isinstance(kind, str) or kind not in cls.bc_types:
-            raise CaseError(f"{src}: {where} type = {kind!r} does not apply to a {cls.name} analysis "
+            raise CaseError(f"{src}: {where} type = {kind!r} does not apply to the {cls.name} analysis "
                             f"(use {', '.join(cls.bc_types)})")
         body = {k: v for k, v in bc.items() if k != "type"}
         checked = validate_table(body, cls.bc_types[kind], f"{where} ({kind})", src)
