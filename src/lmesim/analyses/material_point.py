@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 from collections.abc import Iterator
 from typing import Any, ClassVar
 
@@ -76,6 +77,13 @@ _THERMOELASTIC = ("density_kg_m3", "young_Pa", "poisson", "heat_capacity_J_kgK",
                   "taylor_quinney_coefficient")
 
 
+def _finite_number(value: float) -> bool:
+    try:
+        return math.isfinite(float(value)) and abs(float(value)) <= 1e300
+    except OverflowError:
+        return False
+
+
 def _flow_from_tables(tables: Any, src: str) -> FlowStress:
     if not isinstance(tables, list) or not tables or not all(isinstance(t, dict) for t in tables):
         raise CaseError(f"{src}: [material] flow_stress must be one or more [[material.flow_stress]] tables")
@@ -96,6 +104,8 @@ def _flow_from_tables(tables: Any, src: str) -> FlowStress:
                 specific[key] = 1.0 if value else 0.0
             elif not isinstance(value, int | float):
                 raise CaseError(f"{src}: {where} {key} = {value!r} must be a number")
+            elif not _finite_number(value):
+                raise CaseError(f"{src}: {where} {key} must be a finite number of at most 1e300 in size")
         last = i == len(tables) - 1
         for key in ("below_K", "blend_width_K"):
             if last and checked[key] is not None:

@@ -95,17 +95,25 @@ def _all(v: Any, pred: Callable[[float], bool]) -> bool:
     return bool(pred(v))
 
 
-def _non_finite(v: Any) -> bool:
-    """True when a number, or any number inside a list or a time table, is NaN or infinite."""
+def _non_finite(v: Any) -> str | None:
+    """Where a number, or any number inside a list or a table, is NaN or infinite: "" for ``v``
+    itself, ``"[2].values[0]"`` for a nested one, None when every number is finite."""
     if isinstance(v, bool):
-        return False
+        return None
     if isinstance(v, float):
-        return not math.isfinite(v)
+        return None if math.isfinite(v) else ""
     if isinstance(v, list):
-        return any(_non_finite(x) for x in v)
+        for i, x in enumerate(v):
+            inner = _non_finite(x)
+            if inner is not None:
+                return f"[{i}]{inner}"
+        return None
     if isinstance(v, Mapping):
-        return any(_non_finite(x) for x in v.values())
-    return False
+        for k, x in v.items():
+            inner = _non_finite(x)
+            if inner is not None:
+                return f".{k}{inner}"
+    return None
 
 
 #: Largest integer magnitude accepted (TOML integers are 64-bit signed).
@@ -171,8 +179,10 @@ def validate_table(table: Mapping[str, Any], spec: Mapping[str, Key], where: str
             raise CaseError(f"{source}: {where} {key} = {value!r} must be {_type_name(ks.kind)} ({ks.doc})")
         if _too_large(value):
             raise CaseError(f"{source}: {where} {key}: an integer is too large (beyond 64 bits) ({ks.doc})")
-        if _non_finite(value):
-            raise CaseError(f"{source}: {where} {key} = {value!r} must be finite (no nan or inf) ({ks.doc})")
+        bad = _non_finite(value)
+        if bad is not None:
+            at = f", at {key}{bad}" if bad else ""
+            raise CaseError(f"{source}: {where} {key} = {value!r} must be finite (no nan or inf{at}) ({ks.doc})")
         if isinstance(value, int) and not isinstance(value, bool) and ks.kind is float:
             value = float(value)
         if isinstance(value, str) and value.strip() == "" and ks.default is REQUIRED:
