@@ -4,14 +4,18 @@ SI units everywhere: metres, seconds, kelvin, pascals, watts, kilograms.
 
 ``lmesim.run_case`` and ``lmesim.check_case`` are the API behind ``lmesim run`` and
 ``lmesim check``; they are imported on first use, so ``import lmesim.basis`` loads
-neither the application layer nor matplotlib, meshio or tqdm.
+neither the application layer nor matplotlib, meshio or tqdm. Bad input raises an
+:class:`InputError` (a :class:`CaseError` for the case file); a failed solve returns
+a summary with ``status = "failed"``.
 """
 
 from typing import Any
 
 __version__ = "0.1.0"
 
-__all__ = ["__version__", "check_case", "run_case"]
+from lmesim.core.errors import CaseError, InputError, LmesimError, SolverError
+
+__all__ = ["CaseError", "InputError", "LmesimError", "SolverError", "__version__", "check_case", "run_case"]
 
 
 def __getattr__(name: str) -> Any:

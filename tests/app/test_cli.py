@@ -79,7 +79,7 @@ BAD_CASES = {
                               "conductivity_W_mK = -46.0 must be > 0"),
     "negative density": (PLATE.replace("density_kg_m3 = 7850.0", "density_kg_m3 = -1.0"),
                          "density_kg_m3 = -1.0 must be > 0"),
-    "zero gamma": (PLATE.replace("gamma = 1.8", "gamma = 0.0"), "gamma = 0.0 must be > 0"),
+    "zero gamma": (PLATE.replace("gamma = 1.8", "gamma = 0.0"), "gamma = 0.0 must be in [0.2, 50.0]"),
     "probe outside": (PLATE.replace("point = [0.05, 0.05]", "point = [0.5, 0.05]"),
                       "'mid' point [0.5, 0.05] m lies outside the body"),
     "missing mesh": (PLATE.replace('shape = "rectangle"\norigin_m = [0.0, 0.0]\nsize_m = [0.3, 0.1]\n'

@@ -60,6 +60,8 @@ class Analysis:
 
     def __init__(self, case: Case):
         self.case = case
+        #: warnings about the results (kept in summary.json under "warnings")
+        self.warnings: list[str] = []
 
     # -- input ---------------------------------------------------------------------------
     def check(self) -> None:

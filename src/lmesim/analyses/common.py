@@ -80,10 +80,14 @@ def _correction(v: Any) -> str | None:
 
 
 BASIS = {
-    "gamma": Key(float, 1.8, "LME locality parameter gamma = beta h^2 (dimensionless, > 0)", positive),
+    "gamma": Key(float, 1.8, "LME locality parameter gamma = beta h^2 (dimensionless), in [0.2, 50]: below, the "
+                 "support spans most of the body and the quadrature fails; above, LME is the linear interpolant",
+                 in_range(0.2, 50.0, closed=True)),
     "support_tol": Key(float, 1e-10, "support truncation TOL: neighbours within h sqrt(-ln TOL/gamma)",
                        in_range(0.0, 1.0)),
-    "newton_tol": Key(float, 1e-14, "tolerance on the dimensionless LME residual |r|", positive),
+    "newton_tol": Key(float, 1e-14, "tolerance on the dimensionless LME residual |r|, in (0, 1e-8]: a looser one "
+                      "breaks partition of unity and linear reproduction",
+                      lambda v: None if 0.0 < v <= 1e-8 else "must be in (0, 1e-8]"),
     "gradient_correction": Key((bool, str), "symmetric",
                                "\"symmetric\" (default: one corrected gradient on both sides, symmetric "
                                "stiffness, conserving) | true (test-side, Petrov-Galerkin; see docs/basis.md) "
@@ -272,6 +276,9 @@ class MeshAnalysis(Analysis):
         if not mask.any():
             what = "node" if nodal else "boundary facet"
             raise self.case.error(f"{bc['where']}: region {bc['region']!r} contains no {what}")
+        if not nodal and float(self.disc.boundary.qweight[mask].sum()) <= 0.0:
+            raise self.case.error(f"{bc['where']}: region {bc['region']!r} lies on the axis r = 0, where a boundary "
+                                  "load has no area (it would be lost): choose another region")
         return mask
 
     # -- shared outputs ------------------------------------------------------------------

@@ -10,6 +10,7 @@ Outputs (docs/outputs.md): history columns ``u_<c>_m:<probe>``, ``u_max_m``,
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Iterator
 from typing import Any, ClassVar
 
@@ -19,11 +20,17 @@ from lmesim.analyses.base import Step, register
 from lmesim.analyses.common import BASIS, GEOMETRY, PROBE, REGION, MeshAnalysis, nodal_average
 from lmesim.analyses.material_keys import ALWAYS, fill_from_preset, require
 from lmesim.core.case import time_value
+from lmesim.core.errors import SolverError
 from lmesim.core.outputs import FieldFrame, PlotRequest
 from lmesim.core.schema import REQUIRED, Key, label, one_of
 from lmesim.physics.conditions import NodalValue, Traction
 from lmesim.physics.elasticity import displacement_gradient, stress, von_mises
 from lmesim.solvers.elastic import ElasticProblem, RigidPlaten
+
+log = logging.getLogger(__name__)
+
+#: Largest displacement gradient accepted without a warning by the small-strain model.
+SMALL_STRAIN_LIMIT = 0.05
 
 _VALUE = (float, dict)
 ELASTIC_BCS = {
@@ -141,7 +148,17 @@ class ElasticStatic(MeshAnalysis):
     def steps(self) -> Iterator[Step]:
         u = self.problem.solve()
         m = self.case["material"]
-        sig = stress(displacement_gradient(self.bb, u), m["young_Pa"], m["poisson"])
+        grad_u = displacement_gradient(self.bb, u)
+        with np.errstate(over="ignore", invalid="ignore"):
+            sig = stress(grad_u, m["young_Pa"], m["poisson"])
+        if not (np.all(np.isfinite(u)) and np.all(np.isfinite(sig))):
+            raise SolverError("elastic solve: the displacements or stresses overflow (not finite); check the "
+                              "moduli and loads")
+        strain = float(np.abs(grad_u).max())
+        if strain > SMALL_STRAIN_LIMIT:
+            self.warnings.append(f"largest displacement gradient {strain:.3g} exceeds {SMALL_STRAIN_LIMIT:g}: "
+                                 "outside the small-strain model (results are linear extrapolations)")
+            log.warning("%s: %s", self.case.name, self.warnings[-1])
         yield Step(0, 0.0, {"u": u, "stress": sig, "von_mises": von_mises(sig),
                             "u_nodes": self.node_sf.interpolate(u), "reactions": self.problem.reactions(u),
                             "platens": self.problem.platen_results(u)})

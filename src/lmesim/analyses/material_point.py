@@ -163,6 +163,11 @@ def _loadings(case: Case, src: str) -> list[tuple[str, Loading, float | None]]:
 
         path = base["path"]
         rate_key = "stress_Pa" if path == "uniaxial_stress" else "strain_rate_1_s"
+        other = "strain_rate_1_s" if rate_key == "stress_Pa" else "stress_Pa"
+        for table, name in ((base, "[loading]"), (v, where)):
+            if table.get(other) is not None:
+                raise CaseError(f"{src}: {name} {other} does not apply to path = {path!r} (it is driven by "
+                                f"{rate_key})")
         if pick(rate_key) is None:
             raise CaseError(f"{src}: {where}: path = {path!r} needs {rate_key}")
         drive = time_value(pick(rate_key), f"{where} {rate_key}", src)
@@ -199,12 +204,24 @@ class MaterialPoint(Analysis):
         self.material = build_material(case, case.src)
         self.runs = _loadings(case, case.src)
         self._materials = [self._variant_material(beta) for _, _, beta in self.runs]
+        for (name, _, _), raw in zip(self.runs, self._temperature_inputs(), strict=True):
+            hottest = max(raw["values"]) if isinstance(raw, dict) else float(raw)
+            melt = self.material.melting_temperature_K()
+            if hottest >= melt:
+                where = f"[[variant]] {name!r}" if name else "[loading]"
+                raise case.error(f"{where} temperature_K reaches {hottest:g} K, at or above the melting temperature "
+                                 f"{melt:g} K of the Johnson-Cook law (a solid model)")
         from lmesim.analyses.thermal import check_time
 
         self._n_steps = check_time(case, case["time"])
 
     def prepare(self, build_basis: bool = True) -> None:
         self.check()
+
+    def _temperature_inputs(self) -> list:
+        base = self.case["loading"]["temperature_K"]
+        variants = self.case.variants or [{}]
+        return [v.get("temperature_K") if v.get("temperature_K") is not None else base for v in variants]
 
     def describe(self) -> str:
         return f"{self.name}, {self.case['loading']['path']}, {max(1, len(self.case.variants))} run(s)"

@@ -47,6 +47,9 @@ REFERENCE = {
     "imposed_K": Key(float, REQUIRED, "temperature imposed on x = 0, K", positive),
 }
 
+#: Temperatures above this (K) stop a run: no solid stays solid there; it flags an unstable solve.
+MAX_TEMPERATURE_K = 1e5
+
 #: Default of ``[time] max_steps``.
 DEFAULT_MAX_STEPS = 1_000_000
 
@@ -115,6 +118,36 @@ class _Thermal(MeshAnalysis):
 
     def describe(self) -> str:
         return f"{self.name}, {len(self.case.bcs)} boundary conditions, {len(self.case.probes)} probes"
+
+    def check_physical(self, temp: np.ndarray, when: str) -> None:
+        """SolverError when the field leaves (0, MAX_TEMPERATURE_K] at a node or a material point.
+
+        Linear conduction has no floor at 0 K: strong cooling fluxes, or the undershoot of
+        the consistent capacity matrix at very small time steps, can drive it below. Such
+        a result is not a temperature; the run stops with where and when instead.
+        """
+        at_points = self.bb.sf.interpolate(temp)
+        values = np.concatenate([temp, at_points])
+        if not np.all(np.isfinite(values)):
+            raise SolverError(f"non-finite temperature at {when}")
+        low, high = float(values.min()), float(values.max())
+        if low <= 0.0:
+            where = self._where(at_points, temp, np.argmin)
+            raise SolverError(f"temperature {low:.4g} K at {where}, below absolute zero, at {when}: the linear "
+                              "model is outside its range (a cooling flux too strong for the body, or a time "
+                              "step so small that the consistent capacity matrix undershoots: try "
+                              "[time] capacity_matrix = \"lumped\" or a larger dt_initial_s)")
+        if high > MAX_TEMPERATURE_K:
+            where = self._where(at_points, temp, np.argmax)
+            raise SolverError(f"temperature {high:.4g} K at {where}, above {MAX_TEMPERATURE_K:g} K, at {when}: "
+                              "the solution is unstable or the loads are unphysical")
+
+    def _where(self, at_points: np.ndarray, temp: np.ndarray, pick) -> str:
+        if pick(np.concatenate([temp, at_points])) < temp.size:
+            a = int(pick(temp))
+            return f"node {a} ({', '.join(f'{v:.4g}' for v in self.disc.nodes[a])} m)"
+        q = int(pick(at_points))
+        return f"material point {q} ({', '.join(f'{v:.4g}' for v in self.disc.points.x[q])} m)"
 
     # -- outputs -------------------------------------------------------------------------
     def history_columns(self) -> list[str]:
@@ -196,6 +229,7 @@ class ThermalSteady(_Thermal):
 
     def steps(self) -> Iterator[Step]:
         temp = self.problem.steady()
+        self.check_physical(temp, "the steady solution")
         yield Step(0, 0.0, temp)
 
 
@@ -226,6 +260,5 @@ class ThermalTransient(_Thermal):
         initial[self.problem.fixed] = self.problem.fixed_values(0.0)
         yield Step(0, 0.0, initial)
         for index, (t, temp) in enumerate(self.problem.transient(initial, times), start=1):
-            if not np.all(np.isfinite(temp)):
-                raise SolverError(f"non-finite temperature at t = {t:g} s (step {index})")
+            self.check_physical(temp, f"step {index} (t = {t:.6g} s)")
             yield Step(index, t, temp)

@@ -104,6 +104,9 @@ def _main(args: argparse.Namespace) -> int:
     except INPUT_ERRORS as exc:
         sys.stderr.write(f"lmesim: error: {exc}\n")
         return EXIT_INPUT
+    except OSError as exc:  # the run directory could not be finished (disk full, removed)
+        sys.stderr.write(f"lmesim: error: writing {args.out if args.command == 'run' else args.case}: {exc}\n")
+        return EXIT_FAILED
     if summary["status"] == "interrupted":
         sys.stderr.write(f"lmesim: {summary['case']} interrupted: {summary.get('message', '')}\n")
         return EXIT_INTERRUPTED

@@ -44,8 +44,11 @@ def resolve(name_or_path: str) -> Path:
         for a name that is neither an existing file nor a shipped example (with the
         closest shipped names as a suggestion).
     """
+    if not isinstance(name_or_path, str | Path):
+        raise CaseError(f"{name_or_path!r}: a case is named by a file path or a shipped example's name")
     path = Path(name_or_path)
-    if path.suffix == ".toml" or path.exists() or "/" in name_or_path:
+    name_or_path = str(name_or_path)
+    if path.suffix == ".toml" or path.is_file() or "/" in name_or_path:
         return path
     candidate = examples_dir() / f"{name_or_path}.toml"
     if candidate.exists():

@@ -23,10 +23,11 @@ from typing import Any
 
 from lmesim import __version__
 from lmesim.analyses.base import Analysis, Step
+from lmesim.app.examples import resolve
 from lmesim.core.case import Case
 from lmesim.core.errors import InputError, RunInterrupted, SolverError
 from lmesim.io.case import build_analysis, load_case
-from lmesim.io.results import RunDirectory, check_output_dir
+from lmesim.io.results import OutputError, RunDirectory, check_output_dir
 
 log = logging.getLogger(__name__)
 
@@ -129,6 +130,9 @@ def execute(analysis: Analysis, out: str | Path, progress: bool = True) -> dict[
         except SolverError as exc:
             status = "failed"
             message = str(exc)
+        except OSError as exc:  # disk full, a directory removed under us, permissions
+            status = "failed"
+            message = f"writing the run directory failed: {exc}"
         except (RunInterrupted, KeyboardInterrupt) as exc:
             status = "interrupted"
             message = str(exc) or f"stopped by {guard['signal'] or 'SIGINT'}"
@@ -141,7 +145,7 @@ def execute(analysis: Analysis, out: str | Path, progress: bool = True) -> dict[
             where = (f"after step {last.index} (t = {last.time_s:.6g} s)" if last is not None
                      else "before the first step")
             message = f"{message}; kept the results up to {where}"
-            log.error("%s: %s", case.name, message)
+            log.debug("%s: %s", case.name, message)
         metrics: dict[str, Any] = {}
         try:  # a second signal here skips the remaining outputs, never the summary
             if status != "completed" and last is not None and framed != last.index:
@@ -155,18 +159,22 @@ def execute(analysis: Analysis, out: str | Path, progress: bool = True) -> dict[
             status = "interrupted"
             message = (f"{message + '; ' if message else ''}{str(exc) or 'stopped'} while writing the outputs "
                        f"(some frames or plots are missing)")
-            log.error("%s: %s", case.name, message)
+            log.debug("%s: %s", case.name, message)
+        except OSError as exc:
+            status = "failed"
+            message = f"{message + '; ' if message else ''}writing the outputs failed: {exc}"
+            log.debug("%s: %s", case.name, message)
         guard["shielded"] = True
         if status == "completed" and guard["signal"] is not None:  # a signal after the last step
             status, message = "interrupted", f"stopped by {guard['signal']} after the last step (all steps kept)"
-            log.error("%s: %s", case.name, message)
-        summary = {"case": case.name, "analysis": case.analysis, "case_file": str(case.path),
+            log.debug("%s: %s", case.name, message)
+        summary = {"case": case.name, "analysis": case.analysis, "case_file": str(case.path.resolve()),
                    "lmesim_version": __version__, **analysis.summary_info(),
                    "steps": last.index if last is not None else 0,
                    "end_time_s": last.time_s if (last is not None and status == "completed") else None,
                    "last_time_s": last.time_s if last is not None else None,
                    "solve_time_s": round(solve_s, 3), "frames": run.n_frames,
-                   "metrics": metrics, "message": message}
+                   "metrics": metrics, "warnings": analysis.warnings, "message": message}
         return run.finish(status, _finite(summary))
 
 
@@ -178,20 +186,22 @@ def _plots(analysis: Analysis, run: RunDirectory, last: Step | None) -> None:
         history = run.history()
         for request in analysis.plots(history, last):
             render(request, run.plot_path(request.filename).parent)
-    except (ValueError, RuntimeError) as exc:  # a plot must not lose the results
+    except (ValueError, RuntimeError, OSError) as exc:  # a plot must not lose the results
         log.warning("%s: a plot could not be drawn: %s", analysis.case.name, exc)
 
 
 def run_case(path: str | Path, out: str | Path, overrides: dict | None = None,
              progress: bool = True) -> dict[str, Any]:
-    """Validate, prepare and run a case file (the API behind ``lmesim run``).
+    """Validate, prepare and run a case file or a shipped example by name (the API behind ``lmesim run``).
 
     Raises an InputError (nothing written) on bad input, including an unusable ``out``;
     returns the summary otherwise, whose ``status`` is ``completed``, ``failed`` or
     ``interrupted``.
     """
+    if not isinstance(out, str | Path):
+        raise OutputError(f"--out {out!r}: name the run directory with a path")
     check_output_dir(out)
-    case = load_case(path, overrides)
+    case = load_case(resolve(path), overrides)
     analysis = prepare(case)
     return execute(analysis, out, progress)
 
@@ -202,7 +212,7 @@ def check_case(path: str | Path, overrides: dict | None = None) -> Case:
     The geometry, the basis at the material points, probes and nodes, and the regions
     are built, so that ``lmesim check`` rejects every input that ``lmesim run`` would.
     """
-    case = load_case(path, overrides)
+    case = load_case(resolve(path), overrides)
     prepare(case)
     return case
 

@@ -50,7 +50,7 @@ def read_toml(path: Path) -> dict[str, Any]:
     if b"\x00" in data:
         raise CaseError(f"{src}: not a text file (it contains NUL bytes)")
     try:
-        text = data.decode("utf-8")
+        text = data.decode("utf-8-sig")  # a byte-order mark, as some Windows editors write, is fine
     except UnicodeDecodeError as exc:
         raise CaseError(f"{src}: not UTF-8 text (byte {exc.start}); case files are UTF-8 TOML") from None
     try:
@@ -86,6 +86,8 @@ def load_case(path: str | Path, overrides: dict[str, dict[str, Any]] | None = No
     CaseError
         one line naming the file and the key.
     """
+    if not isinstance(path, str | Path):
+        raise CaseError(f"{path!r}: a case file is named by a path")
     path = Path(path)
     src = str(path)
     raw = read_toml(path)

@@ -46,6 +46,9 @@ def check_output_dir(root: str | Path) -> Path:
     if path.exists() and not path.is_dir():
         raise OutputError(f"--out {path}: is a file, not a directory")
     if path.is_dir():
+        for sub in ("fields", "plots"):
+            if (path / sub).exists() and not (path / sub).is_dir():
+                raise OutputError(f"--out {path}: {path / sub} is not a directory (lmesim writes its {sub} there)")
         entries = [p for p in path.iterdir()]
         if entries and not (path / MANIFEST).is_file():
             raise OutputError(f"--out {path}: directory is not empty and is not an lmesim run directory "
@@ -83,6 +86,13 @@ class RunDirectory:
     """
 
     def __init__(self, root: str | Path, columns: list[str]):
+        try:
+            self._open(root, columns)
+        except OSError as exc:
+            raise OutputError(f"--out {root}: cannot write the run directory there "
+                              f"({exc.strerror or exc}{': ' + str(exc.filename) if exc.filename else ''})") from None
+
+    def _open(self, root: str | Path, columns: list[str]) -> None:
         self.root = check_output_dir(root)
         self.root.mkdir(parents=True, exist_ok=True)
         if (self.root / MANIFEST).is_file():

@@ -103,7 +103,11 @@ def iterate_material_point(material: Material, loading: Loading, end_s: float, d
     times = step_times(end_s, dt_s)
     # start stress-free: free thermal expansion from T_r to the initial temperature
     free_expansion = Loading("uniaxial_stress", "imposed", lambda _t: T, stress=lambda _t: 0.0)
-    F0, _, _, res0 = _solve_step(update, store, free_expansion, np.eye(3), T, 0.0, 0.0, dt_s, max_iterations, None)
+    try:
+        F0, _, _, res0 = _solve_step(update, store, free_expansion, np.eye(3), T, 0.0, 0.0, dt_s, max_iterations,
+                                     None)
+    except (DriverError, ConstitutiveError) as exc:
+        raise DriverError(f"initial state (free thermal expansion from T_r to {T:.6g} K): {exc}") from None
     update.commit(store, F0[None], np.array([T]), res0)
     F = F0.copy()
     strain = 0.0

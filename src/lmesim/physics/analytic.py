@@ -10,18 +10,32 @@ def slab_step_temperature(x: np.ndarray, t: np.ndarray | float, length: float, d
     """Slab ``0 <= x <= L`` at ``initial`` K, face x = 0 held at ``imposed`` K from t = 0,
     face x = L insulated (the conduction test of section 4.4, formulation notes §4).
 
-    ``T = T1 + (T0 - T1) sum_n 4/((2n+1) pi) sin(k_n x) exp(-k_n^2 alpha t)``,
-    ``k_n = (2n+1) pi / (2L)``. Returns an array of shape broadcast(x, t), K.
+    Fourier series ``T = T1 + (T0 - T1) sum_n 4/((2n+1) pi) sin(k_n x) exp(-k_n^2 alpha t)``,
+    ``k_n = (2n+1) pi / (2L)``, for Fourier numbers ``alpha t / L^2 >= 0.02``. At smaller
+    times the series converges too slowly (400 terms leave 0.76 K of a 500 K step at the
+    first step of the conduction plate), so the image form
+    ``(T0 - T)/(T0 - T1) = 1 - sum_m (-1)^m [erfc((2mL + x)/(2 sqrt(alpha t))) +
+    erfc((2(m+1)L - x)/(2 sqrt(alpha t)))]`` is used there (Carslaw & Jaeger, section 3.3),
+    which converges in a few terms. Returns an array of shape broadcast(x, t), K.
     """
+    from scipy.special import erfc
+
     x = np.asarray(x, dtype=float)
     t = np.asarray(t, dtype=float)
+    shape = np.broadcast_shapes(x.shape, t.shape)
+    xb = np.broadcast_to(x, shape)
+    tb = np.broadcast_to(t, shape)
     n = np.arange(terms)
     k = (2 * n + 1) * np.pi / (2.0 * length)
-    shape = np.broadcast_shapes(x.shape, t.shape)
-    xb = np.broadcast_to(x, shape)[..., None]
-    tb = np.broadcast_to(t, shape)[..., None]
-    series = np.sum(4.0 / ((2 * n + 1) * np.pi) * np.sin(k * xb) * np.exp(-k**2 * diffusivity * tb),
-                    axis=-1)
+    series = np.sum(4.0 / ((2 * n + 1) * np.pi) * np.sin(k * xb[..., None])
+                    * np.exp(-k**2 * diffusivity * tb[..., None]), axis=-1)
+    small = diffusivity * tb < 0.02 * length**2
+    if np.any(small):
+        s = 2.0 * np.sqrt(diffusivity * np.where(small, tb, 1.0))
+        images = np.zeros(shape)
+        for m in range(6):  # erfc((2m L)/s) < 1e-40 beyond m = 5 when alpha t < 0.02 L^2
+            images += (-1) ** m * (erfc((2 * m * length + xb) / s) + erfc((2 * (m + 1) * length - xb) / s))
+        series = np.where(small, 1.0 - images, series)
     return imposed + (initial - imposed) * series
 
 

@@ -131,7 +131,9 @@ class ElasticProblem:
     def system(self) -> ConstrainedSystem:
         if "system" not in self._cache:
             modes = rigid_modes(self.bb.disc.nodes, self.bb.disc.kind)
-            self._cache["system"] = ConstrainedSystem(self.k, self.constraints, "elastic solve", modes)
+            self._cache["system"] = ConstrainedSystem(
+                self.k, self.constraints, "elastic solve", modes,
+                advice="add displacement conditions (or a platen) that hold the body against it")
         return self._cache["system"]
 
     def solve(self, t: float = 0.0) -> np.ndarray:

@@ -28,10 +28,12 @@ class ConstrainedSystem:
     what : name of the problem, for messages ("steady conduction", "elastic solve")
     modes : {name: (N,) vector} null modes of the unconstrained A to check (rigid motions, ...)
     solver : the linear solver (default: SuperLU, :class:`DirectSolver`)
+    advice : what to add when a mode is free, for the message
     """
 
     def __init__(self, matrix: sp.spmatrix, constraints: Constraints, what: str,
-                 modes: Mapping[str, np.ndarray] | None = None, solver: LinearSolver | None = None):
+                 modes: Mapping[str, np.ndarray] | None = None, solver: LinearSolver | None = None,
+                 advice: str = "add a condition that fixes it"):
         self.matrix = sp.csr_matrix(matrix)
         self.constraints = constraints
         self.what = what
@@ -41,8 +43,7 @@ class ConstrainedSystem:
         if modes:
             free = self._free_modes(modes)
             if free:
-                raise SolverError(f"{what}: the conditions leave {', '.join(free)} free: add a displacement "
-                                  "or temperature condition (or convection) that fixes it")
+                raise SolverError(f"{what}: the conditions leave {', '.join(free)} free: {advice}")
         self._factor = (solver or DirectSolver()).factorize(self.reduced) if self.reduced.shape[0] else None
 
     def _free_modes(self, modes: Mapping[str, np.ndarray]) -> list[str]:

@@ -125,8 +125,9 @@ class ThermalProblem:
 
     def steady_system(self) -> ConstrainedSystem:
         if "steady" not in self._systems:
-            self._systems["steady"] = ConstrainedSystem(self.k + self.h, self.constraints, "steady conduction",
-                                                        self.uniform_mode())
+            self._systems["steady"] = ConstrainedSystem(
+                self.k + self.h, self.constraints, "steady conduction", self.uniform_mode(),
+                advice="add a temperature condition or convection somewhere on the boundary")
         return self._systems["steady"]
 
     def steady(self, t: float = 0.0) -> np.ndarray:

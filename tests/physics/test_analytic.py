@@ -1,0 +1,37 @@
+"""The slab reference of the conduction test: series and image forms agree, and both are right."""
+
+import numpy as np
+from scipy.special import erfc
+
+from lmesim.physics.analytic import slab_step_temperature
+
+L, ALPHA, T1, T0 = 0.3, 46.0 / (7850.0 * 500.0), 293.15, 793.15
+
+
+def test_early_times_follow_the_semi_infinite_solid():
+    x = np.array([0.0, 0.001, 0.005, 0.05])
+    t = 0.2  # Fourier number 2.6e-5: the far face is not felt
+    exact = T0 + (T1 - T0) * (1.0 - erfc(x / (2.0 * np.sqrt(ALPHA * t))))
+    np.testing.assert_allclose(slab_step_temperature(x, t, L, ALPHA, T1, T0), exact, atol=1e-9)
+
+
+def test_the_two_forms_agree_where_they_switch():
+    x = np.linspace(0.0, L, 13)
+    t_switch = 0.02 * L**2 / ALPHA
+    below = slab_step_temperature(x, 0.9999 * t_switch, L, ALPHA, T1, T0)
+    above = slab_step_temperature(x, 1.0001 * t_switch, L, ALPHA, T1, T0)
+    np.testing.assert_allclose(below, above, atol=0.05)  # 2e-4 of the step apart in time
+    many = np.arange(20000)
+    k = (2 * many + 1) * np.pi / (2 * L)
+    series = T0 + (T1 - T0) * np.sum(4 / ((2 * many + 1) * np.pi) * np.sin(k * x[:, None])
+                                     * np.exp(-k**2 * ALPHA * 0.9999 * t_switch), axis=1)
+    np.testing.assert_allclose(below, series, atol=1e-6)
+
+
+def test_late_times_reach_the_imposed_temperature_and_the_insulated_face_is_flat():
+    t = 50.0 * L**2 / ALPHA
+    np.testing.assert_allclose(slab_step_temperature(np.array([0.1, 0.3]), t, L, ALPHA, T1, T0), T0, atol=1e-6)
+    t = 0.5 * L**2 / ALPHA
+    h = 1e-6
+    grad = (slab_step_temperature(L, t, L, ALPHA, T1, T0) - slab_step_temperature(L - h, t, L, ALPHA, T1, T0)) / h
+    assert abs(grad) < 1e-2  # K/m, against about 1e3 K/m in the interior
