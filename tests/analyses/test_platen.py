@@ -78,7 +78,8 @@ def test_displacement_driven_platen_reports_the_reaction(tmp_path):
     ("", "exactly one of force_N and displacement_m"),
     ("force_N = 1.0\ndisplacement_m = 0.0", "exactly one of force_N and displacement_m"),
     ("force_N = nan", "must be finite"),
-    ('force_N = "big"', "must be a number or a table"),
+    ('force_N = "big"', "must be a number"),
+    ("force_N = {times_s = [0.0, 1.0], values = [0.0, 1.0]}", "must be a number"),
 ])
 def test_bad_platen_input(tmp_path, capsys, drive, message):
     case = tmp_path / "block.toml"

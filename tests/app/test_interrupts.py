@@ -99,7 +99,7 @@ def test_signal_stops_the_run_and_keeps_the_results(tmp_path, sig):
     assert "interrupted" in err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"
-    assert sig.name in summary["message"] and "kept the results up to after step" in summary["message"]
+    assert sig.name in summary["message"] and "results kept: up to step" in summary["message"]
     assert 0 < summary["steps"] < 200000 and summary["end_time_s"] is None
     rows = _rows(out / "history.csv")
     assert len(rows) == summary["steps"] + 1  # the initial state and every completed step
@@ -220,7 +220,7 @@ def test_failure_part_way_keeps_the_steps_computed(tmp_path, capsys):
     assert "Traceback" not in err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "failed" and summary["steps"] > 0
-    assert "constitutive update failed" in summary["message"] and "kept the results up to after step" in summary[
+    assert "constitutive update failed" in summary["message"] and "results kept: up to step" in summary[
         "message"]
     rows = (out / "history.csv").read_text().splitlines()[1:]
     assert len(rows) == summary["steps"] + 1

@@ -118,3 +118,72 @@ def test_an_imposed_temperature_above_melting_is_refused(tmp_path, capsys):
     case = _variant(tmp_path, "p265gh_johnson_cook_blend", "temperature_K = 973.15", "temperature_K = 2500.0")
     assert main(["check", str(case)]) == 2
     assert "at or above the melting temperature" in capsys.readouterr().err
+
+
+def test_a_traction_that_overflows_the_displacement_norms_fails(tmp_path):
+    case = _variant(tmp_path, "lame_cylinder", "r_Pa = 10.0e6", "r_Pa = 1.0e300")
+    assert main(["run", str(case), "--out", str(tmp_path / "o"), "--no-progress"]) == 1
+    assert "overflow" in _summary(tmp_path / "o")["message"]
+
+
+def test_a_static_analysis_refuses_time_tables(tmp_path, capsys):
+    case = _variant(tmp_path, "lame_cylinder", "r_Pa = 10.0e6", "r_Pa = {times_s = [0.0, 1.0], values = [0.0, 1.0e6]}")
+    assert main(["check", str(case)]) == 2
+    assert "r_Pa" in capsys.readouterr().err
+
+
+def test_a_radial_displacement_on_the_axis_is_refused(tmp_path, capsys):
+    text = (EXAMPLES / "lame_cylinder.toml").read_text().replace("r_inner_m = 0.1", "r_inner_m = 0.0")
+    text = text.replace('type = "traction"\nregion = "r_min"\nr_Pa = 10.0e6',
+                        'type = "displacement"\nregion = "r_min"\nr_m = 1.0e-4')
+    assert 'r_m = 1.0e-4' in text
+    case = tmp_path / "axis.toml"
+    case.write_text(text)
+    assert main(["check", str(case)]) == 2
+    assert "where u_r is 0" in capsys.readouterr().err
+
+
+def test_an_explicit_path_never_becomes_an_example_name(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    os.mkdir("patch_test")
+    assert main(["check", "./patch_test"]) == 2
+    assert "not a file" in capsys.readouterr().err
+
+
+def test_the_patch_test_runs_without_small_strain_warnings(tmp_path):
+    assert main(["run", "patch_test", "--out", str(tmp_path / "o"), "--no-progress"]) == 0
+    assert _summary(tmp_path / "o")["warnings"] == []
+
+
+def test_a_failed_steady_solution_keeps_its_field(tmp_path):
+    text = """
+[case]
+name = "cold"
+analysis = "thermal_steady"
+[geometry]
+shape = "rectangle"
+size_m = [0.1, 0.02]
+divisions = [5, 2]
+[material]
+conductivity_W_mK = 50.0
+[[bc]]
+type = "temperature"
+region = "x_min"
+value_K = 300.0
+[[bc]]
+type = "heat_flux"
+region = "x_max"
+value_W_m2 = -1.0e6
+"""
+    case = tmp_path / "cold.toml"
+    case.write_text(text)
+    assert main(["run", str(case), "--out", str(tmp_path / "o"), "--no-progress"]) == 1
+    summary = _summary(tmp_path / "o")
+    assert "below absolute zero" in summary["message"] and summary["frames"] == 1
+    assert "capacity_matrix" not in summary["message"]  # no [time] advice for a steady analysis
+
+
+def test_the_melting_check_reads_the_table_only_up_to_end_s(tmp_path):
+    case = _variant(tmp_path, "p265gh_johnson_cook_blend", "temperature_K = 973.15",
+                    "temperature_K = {times_s = [0.0, 1000.0], values = [973.15, 2500.0]}")
+    assert main(["check", str(case)]) == 0

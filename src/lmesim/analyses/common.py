@@ -85,7 +85,7 @@ BASIS = {
                  in_range(0.2, 50.0, closed=True)),
     "support_tol": Key(float, 1e-10, "support truncation TOL: neighbours within h sqrt(-ln TOL/gamma)",
                        in_range(0.0, 1.0)),
-    "newton_tol": Key(float, 1e-14, "tolerance on the dimensionless LME residual |r|, in (0, 1e-8]: a looser one "
+    "newton_tol": Key(float, 1e-14, "tolerance on the dimensionless LME residual norm, in (0, 1e-8]: a looser one "
                       "breaks partition of unity and linear reproduction",
                       lambda v: None if 0.0 < v <= 1e-8 else "must be in (0, 1e-8]"),
     "gradient_correction": Key((bool, str), "symmetric",

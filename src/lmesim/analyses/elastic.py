@@ -32,7 +32,7 @@ log = logging.getLogger(__name__)
 #: Largest displacement gradient accepted without a warning by the small-strain model.
 SMALL_STRAIN_LIMIT = 0.05
 
-_VALUE = (float, dict)
+_VALUE = float  # a static analysis has no time: numbers only, no {times_s, values} tables
 ELASTIC_BCS = {
     "displacement": {"region": REGION,
                      **{f"{c}_m": Key(_VALUE, None, f"displacement component {c}, m") for c in "xyzr"}},
@@ -44,7 +44,7 @@ ELASTIC_BCS = {
                      "component": Key(str, REQUIRED, "the displacement component the platen's nodes share: x, y, z "
                                       "(planar) or r, z (axisymmetric)"),
                      "force_N": Key(_VALUE, None, "total force on the platen's nodes along component, N "
-                                    "(axisymmetric: whole ring)"),
+                                    "(planar 2D: per metre of depth; axisymmetric: whole ring)"),
                      "displacement_m": Key(_VALUE, None, "platen displacement along component, m")},
 }
 
@@ -108,7 +108,11 @@ class ElasticStatic(MeshAnalysis):
                     raise case.error(f"{where} name {bc['name']!r} is used twice")
                 drive = (("force", bc["force_N"]) if bc["force_N"] is not None
                          else ("displacement", bc["displacement_m"]))
-                self._platens.append(RigidPlaten(bc["name"], self.regions(bc, True), comps.index(bc["component"]),
+                nodes_in = self.regions(bc, True)
+                if disc.kind == "axisymmetric" and bc["component"] == "r" and self._on_axis(nodes_in).any():
+                    raise case.error(f"{where}: a radial platen on nodes of the axis r = 0, where u_r is 0 "
+                                     "(exclude the axis from the region)")
+                self._platens.append(RigidPlaten(f"{bc['name']}", nodes_in, comps.index(bc["component"]),
                                                  **{drive[0]: time_value(drive[1], f"{where} {drive[0]}", case.src)}))
                 continue
             if bc["type"] == "affine_displacement":
@@ -127,6 +131,9 @@ class ElasticStatic(MeshAnalysis):
                 raise case.error(f"{where}: give at least one of {', '.join(f'{c}_{unit}' for c in comps)}")
             if bc["type"] == "displacement":
                 nodes_in = self.regions(bc, True)
+                if disc.kind == "axisymmetric" and bc["r_m"] not in (None, 0.0) and self._on_axis(nodes_in).any():
+                    raise case.error(f"{where}: r_m = {bc['r_m']:g} on nodes of the axis r = 0, where u_r is 0 "
+                                     "(exclude the axis from the region)")
                 for i, c in enumerate(comps):
                     if c in given:
                         self._disps.append(NodalValue(nodes_in, time_value(bc[f"{c}_m"], where, case.src), i))
@@ -136,6 +143,11 @@ class ElasticStatic(MeshAnalysis):
         ref = case.get("reference")
         if ref:
             self._amap = _matrix(case, ref["map"], disc.dim, "[reference] map")
+
+    def _on_axis(self, nodes_in: np.ndarray) -> np.ndarray:
+        """Nodes of the mask that lie on the axis r = 0 (within 1e-9 of the body size)."""
+        scale = float(np.ptp(self.disc.nodes, axis=0).max())
+        return nodes_in & (np.abs(self.disc.nodes[:, 0]) <= 1e-9 * scale)
 
     def build_model(self) -> None:
         m = self.case["material"]
@@ -151,16 +163,20 @@ class ElasticStatic(MeshAnalysis):
         grad_u = displacement_gradient(self.bb, u)
         with np.errstate(over="ignore", invalid="ignore"):
             sig = stress(grad_u, m["young_Pa"], m["poisson"])
-        if not (np.all(np.isfinite(u)) and np.all(np.isfinite(sig))):
+        u_nodes = self.node_sf.interpolate(u)
+        with np.errstate(over="ignore", invalid="ignore"):
+            sizes = [np.linalg.norm(u_nodes, axis=1), von_mises(sig), grad_u]
+        if not all(np.all(np.isfinite(v)) for v in (u, sig, *sizes)):
             raise SolverError("elastic solve: the displacements or stresses overflow (not finite); check the "
                               "moduli and loads")
         strain = float(np.abs(grad_u).max())
-        if strain > SMALL_STRAIN_LIMIT:
+        affine = self.case.get("reference").get("solution") == "affine"  # the patch test maps by design
+        if strain > SMALL_STRAIN_LIMIT and not affine:
             self.warnings.append(f"largest displacement gradient {strain:.3g} exceeds {SMALL_STRAIN_LIMIT:g}: "
                                  "outside the small-strain model (results are linear extrapolations)")
             log.warning("%s: %s", self.case.name, self.warnings[-1])
-        yield Step(0, 0.0, {"u": u, "stress": sig, "von_mises": von_mises(sig),
-                            "u_nodes": self.node_sf.interpolate(u), "reactions": self.problem.reactions(u),
+        yield Step(0, 0.0, {"u": u, "stress": sig, "von_mises": sizes[1],
+                            "u_nodes": u_nodes, "reactions": self.problem.reactions(u),
                             "platens": self.problem.platen_results(u)})
 
     # -- outputs -------------------------------------------------------------------------

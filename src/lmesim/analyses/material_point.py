@@ -23,6 +23,7 @@ from lmesim.core.case import Case, time_value
 from lmesim.core.errors import CaseError, SolverError
 from lmesim.core.outputs import FieldFrame, PlotRequest
 from lmesim.core.schema import REQUIRED, Key, at_least, in_range, label, one_of, positive, validate_table
+from lmesim.core.timefunctions import TimeFunction
 from lmesim.materials.driver import (
     QUANTITIES,
     DriverError,
@@ -75,6 +76,15 @@ TIME = {
 _THERMOELASTIC = ("density_kg_m3", "young_Pa", "poisson", "heat_capacity_J_kgK", "conductivity_W_mK",
                   "expansion_1_K", "reference_temperature_K", "modulus_temperature_coefficient_1_K", "heating",
                   "taylor_quinney_coefficient")
+
+
+def _hottest(raw: Any, end_s: float) -> float:
+    """Largest temperature (K) an imposed number or {times_s, values} table reaches within [0, end_s]."""
+    if not isinstance(raw, dict):
+        return float(raw)
+    table = TimeFunction.from_lists(raw["times_s"], raw["values"])
+    inside = [v for t, v in zip(table.times, table.values, strict=True) if 0.0 <= t <= end_s]
+    return max([table(0.0), table(end_s), *inside])
 
 
 def _finite_number(value: float) -> bool:
@@ -205,7 +215,7 @@ class MaterialPoint(Analysis):
         self.runs = _loadings(case, case.src)
         self._materials = [self._variant_material(beta) for _, _, beta in self.runs]
         for (name, _, _), raw in zip(self.runs, self._temperature_inputs(), strict=True):
-            hottest = max(raw["values"]) if isinstance(raw, dict) else float(raw)
+            hottest = _hottest(raw, case["time"]["end_s"])
             melt = self.material.melting_temperature_K()
             if hottest >= melt:
                 where = f"[[variant]] {name!r}" if name else "[loading]"

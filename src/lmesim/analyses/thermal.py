@@ -134,13 +134,14 @@ class _Thermal(MeshAnalysis):
         if low <= 0.0:
             where = self._where(at_points, temp, np.argmin)
             raise SolverError(f"temperature {low:.4g} K at {where}, below absolute zero, at {when}: the linear "
-                              "model is outside its range (a cooling flux too strong for the body, or a time "
-                              "step so small that the consistent capacity matrix undershoots: try "
-                              "[time] capacity_matrix = \"lumped\" or a larger dt_initial_s)")
+                              f"model is outside its range ({self.range_advice})")
         if high > MAX_TEMPERATURE_K:
             where = self._where(at_points, temp, np.argmax)
             raise SolverError(f"temperature {high:.4g} K at {where}, above {MAX_TEMPERATURE_K:g} K, at {when}: "
                               "the solution is unstable or the loads are unphysical")
+
+    #: what can drive linear conduction out of its range, for the messages
+    range_advice = "boundary fluxes or temperatures too strong for the body"
 
     def _where(self, at_points: np.ndarray, temp: np.ndarray, pick) -> str:
         if pick(np.concatenate([temp, at_points])) < temp.size:
@@ -229,8 +230,8 @@ class ThermalSteady(_Thermal):
 
     def steps(self) -> Iterator[Step]:
         temp = self.problem.steady()
+        yield Step(0, 0.0, temp)  # written first, so that a failed check below leaves the field to inspect
         self.check_physical(temp, "the steady solution")
-        yield Step(0, 0.0, temp)
 
 
 @register
@@ -243,6 +244,10 @@ class ThermalTransient(_Thermal):
                           "time": TIME}
     required_sections = ("geometry", "time")
     material_keys: ClassVar = (*ALWAYS, "density_kg_m3", "conductivity_W_mK", "heat_capacity_J_kgK")
+
+    range_advice = ("boundary fluxes or temperatures too strong for the body, or time steps so small that "
+                    "the consistent capacity matrix undershoots: try [time] capacity_matrix = \"lumped\" or a "
+                    "larger dt_initial_s")
 
     def check(self) -> None:
         super().check()

@@ -94,7 +94,7 @@ def _main(args: argparse.Namespace) -> int:
             sys.stdout.write(f"{name:28s} {desc}\n")
         return EXIT_OK
     try:
-        path = resolve(args.case)
+        path = resolve(args.case)  # a str: a name may mean a shipped example
         if args.command == "check":
             case = check_case(path)
             sys.stdout.write(f"{path}: ok ({describe(case)})\n")

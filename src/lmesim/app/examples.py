@@ -47,9 +47,8 @@ def resolve(name_or_path: str) -> Path:
     if not isinstance(name_or_path, str | Path):
         raise CaseError(f"{name_or_path!r}: a case is named by a file path or a shipped example's name")
     path = Path(name_or_path)
-    name_or_path = str(name_or_path)
-    if path.suffix == ".toml" or path.is_file() or "/" in name_or_path:
-        return path
+    if isinstance(name_or_path, Path) or path.suffix == ".toml" or path.is_file() or "/" in name_or_path:
+        return path  # an explicit path, never an example name
     candidate = examples_dir() / f"{name_or_path}.toml"
     if candidate.exists():
         return candidate

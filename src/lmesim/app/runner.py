@@ -142,9 +142,9 @@ def execute(analysis: Analysis, out: str | Path, progress: bool = True) -> dict[
         log.debug("%s: %s after %d steps in %.3f s, %d frames", case.name, status, last.index if last else 0,
                   solve_s, run.n_frames)
         if status != "completed":
-            where = (f"after step {last.index} (t = {last.time_s:.6g} s)" if last is not None
-                     else "before the first step")
-            message = f"{message}; kept the results up to {where}"
+            where = (f"up to step {last.index} (t = {last.time_s:.6g} s)" if last is not None
+                     else "none: it stopped before the first step")
+            message = f"{message}; results kept: {where}"
             log.debug("%s: %s", case.name, message)
         metrics: dict[str, Any] = {}
         try:  # a second signal here skips the remaining outputs, never the summary

@@ -96,11 +96,21 @@ class ElasticProblem:
             dofs = np.flatnonzero(bc.nodes) * d + bc.component
             x = self.bb.disc.nodes[bc.nodes]
             self.constraints.fix(dofs, lambda t, v=bc.value, x=x: evaluate(v, x, t))
+        tied = np.zeros(n * d, dtype=bool)
+        owner: dict[int, str] = {}
         for platen in self.platens:
             dofs = np.flatnonzero(platen.nodes) * d + platen.component
-            if np.any(self.fixed.ravel()[dofs]):
-                raise ValueError(f"platen {platen.name!r} acts on nodes whose displacement along the same "
-                                 "component is also prescribed")
+            clash = dofs[self.fixed.ravel()[dofs]]
+            if clash.size:
+                x = self.bb.disc.nodes[clash[0] // d]
+                raise ValueError(f"platen {platen.name!r} acts on {clash.size} node(s) whose displacement along the "
+                                 f"same component is also prescribed, e.g. the node at "
+                                 f"({', '.join(f'{v:.4g}' for v in x)}) m: shrink one of the regions")
+            shared = dofs[tied[dofs]]
+            if shared.size:
+                raise ValueError(f"platens {owner[int(shared[0])]!r} and {platen.name!r} share {shared.size} node(s)")
+            tied[dofs] = True
+            owner.update({int(k): platen.name for k in dofs})
             drive = {"force": _time_fn(platen.force)} if platen.force is not None else {
                 "displacement": _time_fn(platen.displacement)}
             self.constraints.tie(TiedGroup(platen.name, dofs, **drive))
