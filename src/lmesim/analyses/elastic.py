@@ -85,10 +85,6 @@ class ElasticStatic(MeshAnalysis):
         super().check()
         fill_from_preset(self.case, self.material_keys)
         require(self.case, self.material_keys[len(ALWAYS):])
-        for bc in self.case.bcs:
-            for key, v in bc.items():
-                if key.endswith(("_m", "_Pa")) and v is not None and key != "region":
-                    time_value(v, f"{bc['where']} {key}", self.case.src)
 
     def describe(self) -> str:
         return f"{self.name}, {len(self.case.bcs)} boundary conditions, {len(self.case.probes)} probes"

@@ -19,10 +19,11 @@ import numpy as np
 
 from lmesim.analyses.base import Analysis, Step, register
 from lmesim.analyses.material_keys import MATERIAL
+from lmesim.analyses.timekeys import MAX_STEPS, check_time
 from lmesim.core.case import Case, time_value
 from lmesim.core.errors import CaseError, SolverError
 from lmesim.core.outputs import FieldFrame, PlotRequest
-from lmesim.core.schema import REQUIRED, Key, at_least, in_range, label, one_of, positive, validate_table
+from lmesim.core.schema import REQUIRED, Key, in_range, label, one_of, positive, validate_table
 from lmesim.core.timefunctions import TimeFunction
 from lmesim.materials.driver import (
     QUANTITIES,
@@ -70,7 +71,7 @@ VARIANT = {
 TIME = {
     "end_s": Key(float, REQUIRED, "end time, s", positive),
     "dt_s": Key(float, REQUIRED, "time step (constant), s, at most end_s", positive),
-    "max_steps": Key(int, 1_000_000, "largest number of time steps accepted", at_least(1)),
+    "max_steps": MAX_STEPS,
 }
 
 _THERMOELASTIC = ("density_kg_m3", "young_Pa", "poisson", "heat_capacity_J_kgK", "conductivity_W_mK",
@@ -221,8 +222,6 @@ class MaterialPoint(Analysis):
                 where = f"[[variant]] {name!r}" if name else "[loading]"
                 raise case.error(f"{where} temperature_K reaches {hottest:g} K, at or above the melting temperature "
                                  f"{melt:g} K of the Johnson-Cook law (a solid model)")
-        from lmesim.analyses.thermal import check_time
-
         self._n_steps = check_time(case, case["time"])
 
     def prepare(self, build_basis: bool = True) -> None:

@@ -18,13 +18,14 @@ import numpy as np
 from lmesim.analyses.base import Step, register
 from lmesim.analyses.common import BASIS, GEOMETRY, PROBE, REGION, MeshAnalysis
 from lmesim.analyses.material_keys import ALWAYS, fill_from_preset, require
+from lmesim.analyses.timekeys import MAX_STEPS, check_time
 from lmesim.core.case import time_value
 from lmesim.core.errors import SolverError
 from lmesim.core.outputs import FieldFrame, PlotRequest
 from lmesim.core.schema import REQUIRED, Key, at_least, non_negative, one_of, positive
 from lmesim.physics.analytic import slab_step_temperature
 from lmesim.physics.conditions import BoundaryFlux, Convection, NodalValue
-from lmesim.solvers.stepping import count_steps, time_grid
+from lmesim.solvers.stepping import time_grid
 from lmesim.solvers.thermal import ThermalProblem
 
 _VALUE = (float, dict)
@@ -50,9 +51,6 @@ REFERENCE = {
 #: Temperatures above this (K) stop a run: no solid stays solid there; it flags an unstable solve.
 MAX_TEMPERATURE_K = 1e5
 
-#: Default of ``[time] max_steps``.
-DEFAULT_MAX_STEPS = 1_000_000
-
 TIME = {
     "end_s": Key(float, REQUIRED, "end time, s", positive),
     "dt_s": Key(float, REQUIRED, "(largest) time step, s (at most end_s)", positive),
@@ -60,24 +58,10 @@ TIME = {
     "growth": Key(float, 1.0, "time-step growth factor per step, >= 1", at_least(1.0)),
     "capacity_matrix": Key(str, "consistent", "consistent | lumped (row-sum) capacity matrix",
                            one_of("consistent", "lumped")),
-    "max_steps": Key(int, DEFAULT_MAX_STEPS, "largest number of time steps accepted", at_least(1)),
+    "max_steps": MAX_STEPS,
 }
 
 INITIAL = {"temperature_K": Key(float, 293.15, "initial temperature, K", positive)}
-
-
-def check_time(case, time_section: dict[str, Any]) -> int:
-    """Checks shared by stepping analyses: dt_s <= end_s, the step count below max_steps. Returns the count."""
-    t = time_section
-    if t["dt_s"] > t["end_s"]:
-        raise case.error(f"[time] dt_s = {t['dt_s']:g} exceeds end_s = {t['end_s']:g}")
-    if t.get("dt_initial_s") is not None and t["dt_initial_s"] > t["dt_s"]:
-        raise case.error(f"[time] dt_initial_s = {t['dt_initial_s']:g} exceeds dt_s = {t['dt_s']:g}")
-    n = count_steps(t["end_s"], t["dt_s"], t.get("dt_initial_s"), t.get("growth", 1.0))
-    if n > t["max_steps"]:
-        raise case.error(f"[time] end_s = {t['end_s']:g} s with dt_s = {t['dt_s']:g} s makes {n:.3g} steps, more "
-                         f"than max_steps = {t['max_steps']} (raise [time] max_steps to run it)")
-    return n
 
 
 class _Thermal(MeshAnalysis):

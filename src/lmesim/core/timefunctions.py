@@ -49,11 +49,6 @@ class TimeFunction:
     def __call__(self, t: float) -> float:
         return float(np.interp(t, self.times, self.values))
 
-    @property
-    def minimum(self) -> float:
-        """Smallest value the function takes (piecewise linear: at a knot)."""
-        return min(self.values)
-
 
 #: A number, a TimeFunction, or a callable f(x (k, d), t) -> (k,).
 Value = float | TimeFunction | Callable[[np.ndarray, float], np.ndarray]
