@@ -1,0 +1,216 @@
+"""The discrete incremental potential of the body: coupled residual and exact tangent.
+
+Unknowns per node (total Lagrangian, eq. 2.62a): the displacement ``u_a = x_a - X_a``
+(d components, m) and the absolute temperature ``T_a`` (K), numbered by the
+:class:`~lmesim.assembly.dofs.DofMap` ``(("u", d), ("T", 1))``. Shape functions and
+gradients are those of the reference configuration, built once. At each material point
+``F = I + sum_a u_a (x) G_a`` (plus the hoop stretch in axisymmetry), ``T_p = sum_a N_a
+T_a``, ``grad0 T_p = sum_a G_a T_a``. The body's part of the incremental potential
+(formulation notes section 2; eqs 2.51-2.58) is
+
+``Phi_body(u, T) = sum_p w_p [W_n(F_p, T_p) - dt chi(grad0 T_p) + H_p (T_p - T_n,p) / T_n,p]``
+
+where ``W_n`` is the reduced incremental energy density of
+:mod:`lmesim.materials.update` (the pointwise minimisation over ``F^p, p`` done), ``chi``
+the Fourier conduction potential (:mod:`lmesim.materials.conduction`) and ``H_p`` the
+lagged explicit heat of classic Taylor-Quinney heating (zero otherwise). Its gradient is
+
+* mechanical residual (internal forces, eq. 2.69a), N:
+  ``f_ai = sum_p w_p [P_iK G_aK + (axisymmetric, i = r) P_33 N_a / R]``;
+* thermal residual (the entropy form of the energy balance, eqs 2.64b/2.69c), J/K:
+  ``r_a = sum_p w_p [dW_n/dT N_a + d(-dt chi)/d(grad0 T) . G_a + (H_p / T_n,p) N_a]``;
+
+and its Hessian the symmetric coupled tangent: ``w dP/dF`` (u-u), ``w d2W_n/dF dT``
+(u-T and its transpose) and ``w [d2W_n/dT2 N N + dt-scaled conduction G G]`` (T-T).
+The potential is a minimum in ``u`` and a maximum in ``T``: the tangent is symmetric
+but indefinite. The forces are the exact gradient only when the test gradients equal the
+trial ones (no correction or the symmetric one), which the builder enforces.
+Units: SI (m, K, N, J, s); axisymmetric quantities are those of the whole ring.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from lmesim.assembly.dofs import DofMap
+from lmesim.assembly.pattern import SparsityPattern
+from lmesim.basis.body import BodyBasis
+from lmesim.core.fields import FieldStore
+from lmesim.materials.state import ConstitutiveError, ConstitutiveUpdate, UpdateResult
+from lmesim.physics.kinematics import deformation_gradient, internal_force
+
+
+@dataclass
+class BodyTerms:
+    """The body's potential at a trial ``(u, T)`` and its derivatives.
+
+    energy : J, the body part of the incremental potential (relative to the step start)
+    residual : (N,) dof vector: internal forces (N) on u dofs, thermal residual (J/K) on T dofs
+    force_scale : N, the largest per-point force contribution (for convergence tests)
+    heat_scale : J/K, the largest per-point thermal contribution
+    data : (nnz,) tangent data in the coupled pattern (None unless asked for)
+    F : (m, 3, 3) deformation gradient; T : (m,) K; grad_T : (m, 3) K/m at the points
+    update : the constitutive result at the points
+    """
+
+    energy: float
+    residual: np.ndarray
+    force_scale: float
+    heat_scale: float
+    data: np.ndarray | None
+    F: np.ndarray
+    T: np.ndarray
+    grad_T: np.ndarray
+    update: UpdateResult
+
+
+class CoupledBody:
+    """Discrete operators of one body for the monolithic coupled solver (built once).
+
+    Parameters
+    ----------
+    bb : the body's LME basis (reference configuration); its test gradients must equal
+        the trial ones (gradient correction "symmetric" or none) so that the tangent is
+        the exact, symmetric Hessian
+    update : the constitutive update of the body's material
+    conduction : include Fourier conduction (False: adiabatic points)
+    """
+
+    def __init__(self, bb: BodyBasis, update: ConstitutiveUpdate, conduction: bool = True):
+        if bb.test_grads is not bb.sf.grads and not np.array_equal(bb.test_grads, bb.sf.grads):
+            raise ValueError("the coupled solver needs one gradient on both sides: use gradient_correction = "
+                             "\"symmetric\" or false (the test-side correction has no potential)")
+        self.bb = bb
+        self.update = update
+        self.conduction = bool(conduction)
+        sf = bb.sf
+        self.dim = d = sf.dim
+        self.n_nodes = n = sf.n_nodes
+        self.dofmap = DofMap(n, (("u", d), ("T", 1)))
+        self.pattern = SparsityPattern(sf, self.dofmap)
+        self.rows = sf.row_of_entry()  # (nnz,) point of each CSR entry
+        self.weight = bb.disc.points.weight  # (m,) m^3 (whole ring in axisymmetry)
+        self.reference = bb.disc.nodes  # (n, d) reference positions X, m
+        self.u_dofs = self.dofmap.dofs("u")  # (n, d)
+        self.T_dofs = self.dofmap.dofs("T", 0)  # (n,)
+        self._values_op = np.ascontiguousarray(sf.values[:, None])  # (nnz, 1)
+        self._thermal_op = np.ascontiguousarray(np.column_stack([sf.values, sf.grads]))  # (nnz, 1 + d)
+        # residual floors for bodies at rest: a stress of 1e-4 mu on the largest point (N), and the
+        # thermal residual of a 100 K change on the largest point's capacity (J/K); the Newton
+        # tolerance is relative to max(actual scale, floor)
+        mat = update.material
+        size = self.weight * _mean_abs_gradient(sf, self.rows)
+        self.force_floor = float(1e-4 * mat.shear_modulus_Pa * size.max(initial=0.0))
+        T_ref = mat.reference_temperature_K
+        capacity = mat.density_kg_m3 * mat.heat_capacity_J_kgK / T_ref  # J/(m^3 K^2)
+        self.heat_floor = float(100.0 * capacity * self.weight.max(initial=0.0))
+
+    @property
+    def size(self) -> int:
+        """Number of dofs N = n (d + 1)."""
+        return self.dofmap.size
+
+    def split(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(u (n, d) m, T (n,) K) views of a dof vector (N,)."""
+        parts = self.dofmap.split(z)
+        return parts["u"], parts["T"][:, 0]
+
+    def join(self, u: np.ndarray, T: np.ndarray) -> np.ndarray:
+        """The dof vector (N,) of a displacement (n, d) and a temperature (n,) field."""
+        z = np.empty(self.size)
+        z[self.u_dofs] = u
+        z[self.T_dofs] = T
+        return z
+
+    def point_fields(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """F (m, 3, 3), T (m,) K and grad0 T (m, 3) K/m at the material points for dofs z."""
+        u, T = self.split(z)
+        sf = self.bb.sf
+        F = deformation_gradient(self.bb, self.reference + u)
+        Tp = sf.interpolate(T)
+        gT = np.zeros((sf.n_points, 3))
+        gT[:, : self.dim] = sf.gradient(T)
+        return F, Tp, gT
+
+    def mass_matrix(self, density: float, lumped: bool = False) -> sp.csr_matrix:
+        """Mass matrix on the coupled dofs (N, N), kg: ``sum_p w_p rho0 N_a N_b`` on each u component.
+
+        lumped : row-sum lumping (diagonal); LME values are non-negative, so the lumped
+        masses are positive.
+        """
+        sf = self.bb.sf
+        scalar = SparsityPattern(sf, 1).scalar_form(
+            sf, self._values_op, self._values_op, np.ascontiguousarray((self.weight * density)[:, None, None]))
+        if lumped:
+            scalar = sp.diags(np.asarray(scalar.sum(axis=1)).ravel())
+        pick = np.zeros(self.dofmap.stride)
+        pick[self.dofmap.offset("u"): self.dofmap.offset("u") + self.dim] = 1.0
+        return sp.kron(scalar, sp.diags(pick), format="csr")
+
+    def evaluate(self, store: FieldStore, z: np.ndarray, dt: float, heat: np.ndarray | None = None,
+                 tangent: bool = True) -> BodyTerms:
+        """Potential, residual and (optionally) tangent of the body at trial dofs z (N,).
+
+        store : the material points' state at the start of the step (not modified)
+        dt : step, s
+        heat : (m,) lagged explicit heat of the step, J/m^3 (Taylor-Quinney heating), or None
+
+        Raises
+        ------
+        ConstitutiveError
+            where the update fails (det F <= 0, T <= 0, no return-map convergence), with
+            the first failing point's reference position.
+        """
+        bb, sf, d, w, rows = self.bb, self.bb.sf, self.dim, self.weight, self.rows
+        F, Tp, gT = self.point_fields(z)
+        res = self.update.evaluate(store, F, Tp, dt, gT if self.conduction else None)
+        bad = np.flatnonzero(res.status != 0)
+        if bad.size:
+            x = bb.disc.points.x[bad[0]]
+            raise ConstitutiveError(f"constitutive update failed at {bad.size} material point(s), first at X = "
+                                    f"({', '.join(f'{v:.4g}' for v in x)}) m (T = {Tp[bad[0]]:.4g} K, "
+                                    f"det F = {np.linalg.det(F[bad[0]]):.3g})")
+        dWdT = res.dWdT.copy()  # (m,) J/(m^3 K)
+        value = res.value.copy()  # (m,) J/m^3
+        T_n = store["T_prev"]
+        if heat is not None:
+            value += heat * (Tp - T_n) / T_n
+            dWdT += heat / T_n
+        flux_coef = np.zeros((sf.n_points, d))
+        if res.conduction is not None:
+            value += res.conduction.value
+            flux_coef = res.conduction.gradient[:, :d]  # d(-dt chi)/d(grad0 T), J/(m^2 K)
+        residual = np.zeros(self.size)
+        forces = internal_force(bb, res.P)  # (n, d) N
+        residual[self.u_dofs] = forces
+        capacity_part = w[rows] * dWdT[rows] * sf.values
+        conduction_part = w[rows] * np.einsum("ek,ek->e", flux_coef[rows], sf.grads)
+        residual[self.T_dofs] = np.bincount(sf.indices, capacity_part + conduction_part, minlength=self.n_nodes)
+        # per-point magnitudes: |P| |G| w and |dW/dT| w (J/K), to scale the convergence tests
+        force_scale = float(np.max(np.abs(res.P).max(axis=(1, 2)) * w * _mean_abs_gradient(sf, rows), initial=0.0))
+        heat_scale = float(max(np.max(np.abs(capacity_part), initial=0.0), np.max(np.abs(conduction_part),
+                                                                                   initial=0.0)))
+        data = self._tangent_data(res, w) if tangent else None
+        return BodyTerms(float(np.dot(w, value)), residual, force_scale, heat_scale, data, F, Tp, gT, res)
+
+    def _tangent_data(self, res: UpdateResult, w: np.ndarray) -> np.ndarray:
+        bb, sf, d, pat = self.bb, self.bb.sf, self.dim, self.pattern
+        uu = np.ascontiguousarray(w[:, None, None, None, None] * res.A)
+        data = pat.vector_data(sf, sf.grads, sf.grads, bb.hoop, bb.hoop, uu, "u")
+        tt = np.zeros((sf.n_points, 1 + d, 1 + d))
+        tt[:, 0, 0] = w * res.d2WdT2
+        if res.conduction is not None:
+            tt[:, 1:, 1:] = w[:, None, None] * res.conduction.block[:, :d, :d]
+        data += pat.scalar_data(sf, self._thermal_op, self._thermal_op, tt, "T")
+        ut = np.ascontiguousarray((w[:, None, None] * res.dPdT)[..., None])  # (m, 3, 3, 1)
+        data += pat.mixed_data(sf, sf.grads, bb.hoop, self._values_op, ut, "u", "T")
+        return data
+
+
+def _mean_abs_gradient(sf, rows: np.ndarray) -> np.ndarray:
+    """(m,) mean |G_a| over each point's neighbours, 1/m."""
+    g = np.abs(sf.grads).sum(axis=1)
+    return np.bincount(rows, g, minlength=sf.n_points) / np.maximum(sf.neighbour_counts(), 1)

@@ -1,0 +1,180 @@
+"""Newton's method for the coupled step, with a line search on the scaled residual norm.
+
+The coupled potential is a saddle (minimum in the displacements, maximum in the
+temperatures, formulation notes section 2), so the line search backtracks on the norm
+of the residual, never on the potential. Convergence is judged on the mechanical
+residual (N) and the thermal one (J/K) separately, each relative to its own scale (the
+largest per-point contribution), so that neither dominates; the increments are
+reported too. Every stop has a reason (:class:`NewtonReport`).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from lmesim.core.errors import SolverError
+from lmesim.materials.state import ConstitutiveError
+from lmesim.solvers.linear import DirectSolver, LinearSolver, checked_solve
+
+log = logging.getLogger(__name__)
+
+CONVERGED, DIVERGED, STALLED, CONSTITUTIVE, LINEAR = ("converged", "diverged", "stalled",
+                                                     "constitutive failure", "linear solve failed")
+
+
+@dataclass
+class NewtonSettings:
+    """tol : relative tolerance on each scaled residual; max_iterations; line_search : backtracking
+    on the residual norm (halving, at most ``max_cuts`` times); divergence : residual growth
+    factor over the first iterate that counts as divergence."""
+
+    tol: float = 1e-8
+    max_iterations: int = 25
+    line_search: bool = True
+    max_cuts: int = 6
+    divergence: float = 1e8
+
+
+@dataclass
+class Evaluation:
+    """What the problem returns at a trial point q.
+
+    residual : (nq,) reduced residual; matrix : (nq, nq) reduced tangent or None;
+    mech, heat : (nq,) boolean masks of the mechanical and thermal unknowns;
+    force_scale, heat_scale : the scales of the two residuals (N, J/K); payload : anything
+    the caller wants back for the converged point
+    """
+
+    residual: np.ndarray
+    matrix: sp.spmatrix | None
+    mech: np.ndarray
+    heat: np.ndarray
+    force_scale: float
+    heat_scale: float
+    payload: object = None
+
+    def norms(self) -> tuple[float, float]:
+        """Scaled infinity norms (mechanical, thermal)."""
+        r = self.residual
+        rm = float(np.abs(r[self.mech]).max(initial=0.0)) / self.force_scale
+        rt = float(np.abs(r[self.heat]).max(initial=0.0)) / self.heat_scale
+        return rm, rt
+
+    def norm(self) -> float:
+        return max(self.norms())
+
+
+@dataclass
+class NewtonReport:
+    """reason : one of converged, diverged, stalled, constitutive failure, linear solve failed;
+    iterations; history : [(mechanical, thermal)] scaled residual norms per iterate;
+    ratios : successive ratios of the combined norm; message : why it stopped (failures)."""
+
+    reason: str
+    iterations: int
+    history: list[tuple[float, float]] = field(default_factory=list)
+    increments: list[float] = field(default_factory=list)
+    message: str = ""
+    worst: int = -1
+
+    @property
+    def converged(self) -> bool:
+        return self.reason == CONVERGED
+
+
+class NewtonFailure(SolverError):
+    """A Newton solve that stopped without converging; ``report`` says why."""
+
+    def __init__(self, report: NewtonReport):
+        super().__init__(report.message or report.reason)
+        self.report = report
+
+
+def newton(evaluate: Callable[[np.ndarray, bool], Evaluation], q0: np.ndarray,
+           settings: NewtonSettings | None = None, solver: LinearSolver | None = None,
+           what: str = "coupled step") -> tuple[np.ndarray, Evaluation, NewtonReport]:
+    """Solve ``R(q) = 0`` from q0; ``evaluate(q, tangent)`` returns an :class:`Evaluation`.
+
+    Returns (q, evaluation at q, report). Raises :class:`NewtonFailure` with the report
+    when it does not converge (diverged, stalled, constitutive failure or a failed solve).
+    """
+    s = settings or NewtonSettings()
+    solver = solver or DirectSolver()
+    report = NewtonReport(STALLED, 0)
+    q = np.array(q0, dtype=float)
+    try:
+        ev = evaluate(q, True)
+    except ConstitutiveError as exc:
+        report.reason, report.message = CONSTITUTIVE, f"{what}: at the initial guess: {exc}"
+        raise NewtonFailure(report) from None
+    first = ev.norm()
+    report.history.append(ev.norms())
+    for it in range(1, s.max_iterations + 1):
+        report.iterations = it
+        if ev.norm() <= s.tol:
+            report.reason = CONVERGED
+            return q, ev, report
+        if not np.isfinite(ev.norm()) or ev.norm() > s.divergence * max(first, s.tol):
+            report.reason = DIVERGED
+            report.message = f"{what}: Newton diverged (scaled residual {ev.norm():.3g})"
+            report.worst = _worst(ev)
+            raise NewtonFailure(report)
+        try:
+            dq = checked_solve(solver.factorize(ev.matrix), ev.matrix, -ev.residual, what, tol=1e-6)
+        except SolverError as exc:
+            report.reason, report.message = LINEAR, f"{what}: {exc}"
+            report.worst = _worst(ev)
+            raise NewtonFailure(report) from None
+        step, trial, failure = _line_search(evaluate, q, dq, ev, s)
+        if trial is None:
+            report.reason = CONSTITUTIVE
+            report.message = f"{what}: {failure}"
+            report.worst = _worst(ev)
+            raise NewtonFailure(report)
+        q = q + step * dq
+        ev = trial
+        report.history.append(ev.norms())
+        report.increments.append(float(step * np.abs(dq).max(initial=0.0)))
+        log.debug("%s: iteration %d step %.3g residual (N %.3e, T %.3e)", what, it, step, *ev.norms())
+    if ev.norm() <= s.tol:
+        report.reason = CONVERGED
+        return q, ev, report
+    report.reason = STALLED
+    report.worst = _worst(ev)
+    report.message = (f"{what}: no convergence in {s.max_iterations} Newton iterations (scaled residual "
+                      f"{ev.norm():.3g} > {s.tol:g})")
+    raise NewtonFailure(report)
+
+
+def _line_search(evaluate, q, dq, ev0: Evaluation, s: NewtonSettings):
+    """Backtrack on the scaled residual norm; returns (step, evaluation, failure message)."""
+    step = 1.0
+    best: tuple[float, Evaluation] | None = None
+    failure = ""
+    for _cut in range(s.max_cuts + 1):
+        try:
+            trial = evaluate(q + step * dq, True)
+        except ConstitutiveError as exc:
+            failure = str(exc)
+            step *= 0.5
+            continue
+        n = trial.norm()
+        if not s.line_search or (np.isfinite(n) and n <= (1.0 - 1e-4 * step) * ev0.norm()):
+            return step, trial, ""
+        if np.isfinite(n) and (best is None or n < best[1].norm()):
+            best = (step, trial)
+        step *= 0.5
+    if best is not None:  # no decrease: take the best trial and let the iteration count decide
+        return best[0], best[1], ""
+    return 0.0, None, failure or "no admissible step along the Newton direction"
+
+
+def _worst(ev: Evaluation) -> int:
+    """Index of the reduced unknown with the largest scaled residual."""
+    r = np.abs(ev.residual) / np.where(ev.mech, ev.force_scale, ev.heat_scale)
+    return int(np.argmax(r)) if r.size else -1
