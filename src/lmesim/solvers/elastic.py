@@ -20,6 +20,7 @@ from lmesim.physics.conditions import NodalValue, Traction
 from lmesim.physics.conduction import boundary_load
 from lmesim.physics.elasticity import stiffness_matrix
 from lmesim.solvers.constraints import Constraints, TiedGroup
+from lmesim.solvers.linear import AMG_TOL, make_solver
 from lmesim.solvers.system import ConstrainedSystem
 
 
@@ -76,6 +77,9 @@ class ElasticProblem:
     displacements : prescribed displacement components (m)
     tractions : surface tractions (Pa)
     platens : rigid platens (tied groups of one displacement component)
+    linear_solver : "auto" | "direct" | "amg" (:func:`~lmesim.solvers.linear.make_solver`;
+        AMG gets the rigid motions as its near-null space)
+    amg_tol : relative residual of the AMG iteration
     """
 
     bb: BodyBasis
@@ -84,6 +88,8 @@ class ElasticProblem:
     displacements: Sequence[NodalValue] = ()
     tractions: Sequence[Traction] = ()
     platens: Sequence[RigidPlaten] = ()
+    linear_solver: str = "auto"
+    amg_tol: float = AMG_TOL
     _cache: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
@@ -141,9 +147,16 @@ class ElasticProblem:
     def system(self) -> ConstrainedSystem:
         if "system" not in self._cache:
             modes = rigid_modes(self.bb.disc.nodes, self.bb.disc.kind)
+            # the test-side correction (Petrov-Galerkin) makes K non-symmetric
+            symmetric = self.bb.correction is not True
+            near_null = None  # the rigid motions; axisymmetric: both translations (u_r strains only the hoop)
+            if self.bb.disc.kind == "axisymmetric":
+                near_null = {k: v for k, v in rigid_modes(self.bb.disc.nodes, "planar").items() if "translation" in k}
             self._cache["system"] = ConstrainedSystem(
                 self.k, self.constraints, "elastic solve", modes,
-                advice="add displacement conditions (or a platen) that hold the body against it")
+                solver=lambda n: make_solver(self.linear_solver, n, symmetric=symmetric, tol=self.amg_tol),
+                advice="add displacement conditions (or a platen) that hold the body against it",
+                near_null=near_null)
         return self._cache["system"]
 
     def solve(self, t: float = 0.0) -> np.ndarray:

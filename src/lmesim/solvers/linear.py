@@ -7,6 +7,12 @@ fails with a :class:`~lmesim.core.errors.SolverError` instead of returning
 displacements of 1e11 m. :func:`null_modes` names the rigid modes (or the uniform
 temperature) that the constraints leave free, before anything is factorised.
 
+Two solvers implement the interface: :class:`DirectSolver` (SuperLU) and
+:class:`AMGSolver` (pyamg smoothed aggregation preconditioning CG, or BiCGStab/GMRES for
+non-symmetric matrices). :func:`make_solver` picks one by name, ``"auto"`` by size:
+direct below :data:`AUTO_AMG_MIN_UNKNOWNS` unknowns or for indefinite matrices, AMG
+above (the crossover measured in docs/performance.md, "Linear solvers").
+
 Dirichlet values are imposed on nodal coefficients by elimination
 (:mod:`lmesim.solvers.constraints`). LME shape functions have the weak
 Kronecker-delta property on the boundary of conv X (property 3.1), so a boundary
@@ -15,6 +21,7 @@ node's coefficient is the field value there.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Mapping
 from typing import Protocol
 
@@ -23,6 +30,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from lmesim.core.errors import SolverError
+
+log = logging.getLogger(__name__)
 
 #: Largest accepted relative residual ``|A x - b| / (|A| |x| + |b|)`` of a linear solve.
 RESIDUAL_TOL = 1e-8
@@ -71,6 +80,145 @@ class DirectSolver:
         return _SuperLU(lu)
 
 
+#: Default relative residual ``|A x - b|_2 / |b|_2`` at which the AMG-preconditioned Krylov
+#: iteration stops. 1e-10 leaves the solution within about 1e-12 (relative) of SuperLU's on
+#: the conduction and elasticity matrices of benchmarks/bench_solvers.py, far inside
+#: :data:`RESIDUAL_TOL` of :func:`checked_solve`.
+AMG_TOL = 1e-10
+
+#: Krylov iterations before an AMG solve gives up (smoothed aggregation takes 25-45 here).
+AMG_MAX_ITERATIONS = 500
+
+#: Unknowns of the coarsest level, solved directly (pyamg's default of 10 adds levels that cost
+#: more in Python overhead than they save).
+AMG_MAX_COARSE = 500
+
+#: ``"auto"`` picks AMG from this many unknowns (of the reduced system) on, SuperLU below:
+#: the measured crossover of setup + one solve (docs/performance.md, "Linear solvers").
+AUTO_AMG_MIN_UNKNOWNS = 10_000
+
+LINEAR_SOLVERS = ("auto", "direct", "amg")
+
+
+class _AMGFactorization:
+    """A smoothed-aggregation hierarchy and its Krylov method; remembers the last solution.
+
+    The last solution is the next initial guess: in a time-stepping loop the new field is
+    close to the old one, so the iteration starts with a small residual.
+    """
+
+    def __init__(self, matrix: sp.csr_matrix, hierarchy, symmetric: bool, tol: float, maxiter: int):
+        self._a = matrix
+        self._m = hierarchy.aspreconditioner(cycle="V")
+        self.levels = len(hierarchy.levels)
+        self.symmetric = symmetric
+        self.tol = tol
+        self.maxiter = maxiter
+        self.iterations = 0  # of the last solve (the largest over columns)
+        self._last: np.ndarray | None = None
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        rhs = np.asarray(rhs, dtype=float)
+        if rhs.ndim == 2:
+            return np.column_stack([self._solve(rhs[:, j], guess=False) for j in range(rhs.shape[1])])
+        return self._solve(rhs, guess=True)
+
+    def _solve(self, b: np.ndarray, guess: bool) -> np.ndarray:
+        b_norm = float(np.linalg.norm(b))
+        if b_norm == 0.0:
+            return np.zeros_like(b)
+        x0 = self._last if guess and self._last is not None else None
+        count = [0]
+
+        def tick(_):
+            count[0] += 1
+
+        if self.symmetric:
+            methods = [("CG", spla.cg, {})]
+        else:  # BiCGStab is cheaper per iteration; GMRES does not break down
+            methods = [("BiCGStab", spla.bicgstab, {}), ("GMRES", spla.gmres, {"restart": 50})]
+        rel = float("inf")
+        for name, method, extra in methods:
+            count[0] = 0
+            x, _ = method(self._a, b, x0=x0, rtol=self.tol, atol=0.0, maxiter=self.maxiter, M=self._m,
+                          callback=tick, **extra)
+            rel = float(np.linalg.norm(self._a @ x - b)) / b_norm if np.all(np.isfinite(x)) else float("inf")
+            # the methods stop on a recurrence residual that drifts from the true one; allow for it
+            if rel <= 10.0 * self.tol:
+                self.iterations = count[0]
+                if guess:
+                    self._last = x
+                return x
+            log.debug("AMG-preconditioned %s stopped at relative residual %.2e after %d iterations",
+                      name, rel, count[0])
+        raise SolverError(f"the AMG-preconditioned {' and '.join(m[0] for m in methods)} iteration did not "
+                          f"converge (relative residual {rel:.2e} > amg_tol = {self.tol:g} after at most "
+                          f"{self.maxiter} iterations): set [solver] linear_solver = \"direct\"")
+
+
+class AMGSolver:
+    """pyamg smoothed aggregation preconditioning CG (symmetric) or BiCGStab/GMRES (non-symmetric).
+
+    Parameters
+    ----------
+    symmetric : the matrices are symmetric positive definite (conduction, elasticity with
+        the symmetric or no gradient correction): CG; otherwise (the test-side
+        correction, Petrov-Galerkin) BiCGStab, then GMRES if BiCGStab stalls
+    tol : relative residual ``|A x - b|_2 / |b|_2`` to reach
+    maxiter : Krylov iterations before a :class:`SolverError`
+
+    ``factorize(matrix, near_null=B)`` takes the near-null space ``B`` (n, k) of the
+    matrix: the rigid motions on the unknowns for elasticity (default: constants, right
+    for conduction). The "factorisation" is the multigrid hierarchy; its ``solve``
+    raises :class:`SolverError` when the iteration does not converge
+    (:func:`checked_solve` adds the problem's name).
+    """
+
+    name = "amg"
+    accepts_near_null = True
+
+    def __init__(self, symmetric: bool = True, tol: float = AMG_TOL, maxiter: int = AMG_MAX_ITERATIONS):
+        self.symmetric = symmetric
+        self.tol = tol
+        self.maxiter = maxiter
+
+    def factorize(self, matrix: sp.spmatrix, near_null: np.ndarray | None = None) -> Factorization:
+        import pyamg  # here: its imports cost 0.2 s, paid only by the systems that use it
+
+        a = sp.csr_matrix(matrix)
+        b = None if near_null is None else np.ascontiguousarray(np.asarray(near_null, float).reshape(a.shape[0], -1))
+        if b is not None:
+            b = b[:, np.abs(b).max(axis=0) > 0.0]  # modes the constraints remove entirely carry nothing
+            b = b if b.shape[1] else None
+        hierarchy = pyamg.smoothed_aggregation_solver(
+            a, B=b, symmetry="symmetric" if self.symmetric else "nonsymmetric",
+            max_coarse=AMG_MAX_COARSE)
+        return _AMGFactorization(a, hierarchy, self.symmetric, self.tol, self.maxiter)
+
+
+def make_solver(name: str = "auto", n_unknowns: int = 0, symmetric: bool = True, definite: bool = True,
+                tol: float = AMG_TOL) -> LinearSolver:
+    """The linear solver called ``name`` for a system of ``n_unknowns`` unknowns.
+
+    Parameters
+    ----------
+    name : "direct" (SuperLU), "amg" (:class:`AMGSolver`) or "auto": AMG for a definite
+        matrix of at least :data:`AUTO_AMG_MIN_UNKNOWNS` unknowns, direct otherwise
+    n_unknowns : size of the system to be factorised (after the constraints)
+    symmetric : the matrix is symmetric (CG) rather than only structurally so
+    definite : the matrix is positive definite; an indefinite one (a coupled u-T
+        tangent, a saddle point) always gets the direct solver from "auto"
+    tol : the AMG relative residual (``[solver] amg_tol``)
+    """
+    if name not in LINEAR_SOLVERS:
+        raise ValueError(f"unknown linear solver {name!r}: use one of {', '.join(LINEAR_SOLVERS)}")
+    if name == "auto":
+        name = "amg" if definite and n_unknowns >= AUTO_AMG_MIN_UNKNOWNS else "direct"
+    if name == "direct":
+        return DirectSolver()
+    return AMGSolver(symmetric=symmetric and definite, tol=tol)
+
+
 def checked_solve(factorization: Factorization, matrix: sp.spmatrix, rhs: np.ndarray, what: str,
                   tol: float = RESIDUAL_TOL) -> np.ndarray:
     """Solve and verify: finite entries and ``|A x - b| <= tol (|A|_inf |x| + |b|)`` (inf-norms).
@@ -80,7 +228,10 @@ def checked_solve(factorization: Factorization, matrix: sp.spmatrix, rhs: np.nda
     SolverError
         naming ``what`` (e.g. "steady conduction") and the residual found.
     """
-    x = factorization.solve(rhs)
+    try:
+        x = factorization.solve(rhs)
+    except SolverError as exc:
+        raise SolverError(f"{what}: {exc}") from None
     if not np.all(np.isfinite(x)):
         raise SolverError(f"{what}: the solution is not finite (singular or ill-posed system)")
     a_norm = float(abs(matrix).sum(axis=1).max()) if matrix.shape[0] else 0.0

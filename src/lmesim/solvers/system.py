@@ -8,7 +8,7 @@ free modes, instead of "completing" with displacements of 1e11 m.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import numpy as np
 import scipy.sparse as sp
@@ -27,13 +27,19 @@ class ConstrainedSystem:
     constraints : fixed dofs and tied groups
     what : name of the problem, for messages ("steady conduction", "elastic solve")
     modes : {name: (N,) vector} null modes of the unconstrained A to check (rigid motions, ...)
-    solver : the linear solver (default: SuperLU, :class:`DirectSolver`)
+    solver : the linear solver (default: SuperLU, :class:`DirectSolver`), or a function
+        of the number of reduced unknowns that returns one (e.g. ``lambda n:
+        make_solver("auto", n)``: the size is known only after the reduction)
     advice : what to add when a mode is free, for the message
+    near_null : {name: (N,) vector} the near-null space given to a solver that takes one
+        (AMG: the rigid motions of elasticity); default ``modes``
     """
 
     def __init__(self, matrix: sp.spmatrix, constraints: Constraints, what: str,
-                 modes: Mapping[str, np.ndarray] | None = None, solver: LinearSolver | None = None,
-                 advice: str = "add a condition that fixes it"):
+                 modes: Mapping[str, np.ndarray] | None = None,
+                 solver: LinearSolver | Callable[[int], LinearSolver] | None = None,
+                 advice: str = "add a condition that fixes it",
+                 near_null: Mapping[str, np.ndarray] | None = None):
         self.matrix = sp.csr_matrix(matrix)
         self.constraints = constraints
         self.what = what
@@ -44,7 +50,29 @@ class ConstrainedSystem:
             free = self._free_modes(modes)
             if free:
                 raise SolverError(f"{what}: the conditions leave {', '.join(free)} free: {advice}")
-        self._factor = (solver or DirectSolver()).factorize(self.reduced) if self.reduced.shape[0] else None
+        self._factor = None
+        self.solver: LinearSolver | None = None
+        if self.reduced.shape[0]:
+            chosen = solver or DirectSolver()
+            self.solver = chosen if hasattr(chosen, "factorize") else chosen(self.reduced.shape[0])
+            if getattr(self.solver, "accepts_near_null", False):
+                b = self.reduced_modes(near_null if near_null is not None else modes)
+                self._factor = self.solver.factorize(self.reduced, near_null=b)
+            else:
+                self._factor = self.solver.factorize(self.reduced)
+
+    def reduced_modes(self, modes: Mapping[str, np.ndarray] | None) -> np.ndarray | None:
+        """The full-space ``modes`` (N,) on the reduced unknowns, (nq, k): least squares of ``T q = r``.
+
+        ``T`` has one 1 per row on the unknowns it carries, so ``T^T T`` is diagonal (the
+        size of each tied group) and ``q = T^T r / diag(T^T T)``: a free dof keeps its value,
+        a group takes its mean. None when there are no modes.
+        """
+        if not modes:
+            return None
+        r = np.column_stack([np.asarray(v, dtype=float) for v in modes.values()])
+        counts = np.asarray(self._t.sum(axis=0)).ravel()
+        return (self._t.T @ r) / np.maximum(counts, 1.0)[:, None]
 
     def _free_modes(self, modes: Mapping[str, np.ndarray]) -> list[str]:
         prescribed = self.constraints.prescribed()

@@ -1,12 +1,17 @@
 """Steady and transient (backward Euler) linear heat conduction.
 
 Transient: ``(M/dt + K + H) T_{n+1} = M/dt T_n + f_{n+1} + H_air_{n+1}`` (section 4.4),
-with one factorisation per distinct time step. Nothing is assembled before the first
-solve, so building the problem is cheap (``lmesim check`` builds it). SI units; K.
+with one factorisation per distinct time step, of which the last
+:data:`MAX_FACTORIZATIONS` used are kept (least recently used dropped first): a graded
+grid (44 distinct steps for the conduction plate) grows its step monotonically, so each
+factorisation is needed only while its step lasts, and memory stays bounded. Nothing is
+assembled before the first solve, so building the problem is cheap (``lmesim check``
+builds it). SI units; K.
 """
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
@@ -19,7 +24,11 @@ from lmesim.core.timefunctions import evaluate, is_constant
 from lmesim.physics.conditions import BoundaryFlux, Convection, NodalValue
 from lmesim.physics.conduction import boundary_load, boundary_mass, capacity_matrix, conductivity_matrix
 from lmesim.solvers.constraints import Constraints
+from lmesim.solvers.linear import AMG_TOL, LinearSolver, make_solver
 from lmesim.solvers.system import ConstrainedSystem
+
+#: Transient systems (one per distinct time step) kept at once by default.
+MAX_FACTORIZATIONS = 4
 
 
 @dataclass
@@ -36,6 +45,10 @@ class ThermalProblem:
         one; LME shape functions are positive, so the lumped capacities are too. It damps
         the undershoot the consistent matrix shows next to a suddenly imposed temperature,
         at the price of a larger error in the first steps.
+    linear_solver : "auto" | "direct" | "amg" (:func:`~lmesim.solvers.linear.make_solver`)
+    amg_tol : relative residual of the AMG iteration
+    max_factorizations : transient systems (factorisations or AMG hierarchies, one per
+        distinct step size) kept at once, least recently used dropped first; >= 1
     """
 
     bb: BodyBasis
@@ -46,7 +59,11 @@ class ThermalProblem:
     fluxes: Sequence[BoundaryFlux] = ()
     convections: Sequence[Convection] = ()
     lumped_capacity: bool = False
+    linear_solver: str = "auto"
+    amg_tol: float = AMG_TOL
+    max_factorizations: int = MAX_FACTORIZATIONS
     _systems: dict = field(default_factory=dict, repr=False)
+    _transient: OrderedDict = field(default_factory=OrderedDict, repr=False)
     _operators: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
@@ -57,6 +74,8 @@ class ThermalProblem:
         self.constraints = Constraints(n)
         for bc in self.temperatures:
             self.constraints.fix(bc.nodes, self._nodal_value(bc))
+        if self.max_factorizations < 1:
+            raise ValueError(f"max_factorizations = {self.max_factorizations} must be >= 1")
         self._constant_load = all(is_constant(b.value) for b in self.fluxes) and all(
             is_constant(c.air_temperature) for c in self.convections)
 
@@ -123,12 +142,29 @@ class ThermalProblem:
         return {"the temperature level (a uniform temperature: no temperature condition, no convection)":
                 np.ones(self.bb.disc.n_nodes)}
 
+    def _solver(self, n_unknowns: int) -> LinearSolver:
+        # the test-side correction (Petrov-Galerkin) makes K non-symmetric; K + H and M are SPD otherwise
+        return make_solver(self.linear_solver, n_unknowns, symmetric=self.bb.correction is not True,
+                           tol=self.amg_tol)
+
     def steady_system(self) -> ConstrainedSystem:
         if "steady" not in self._systems:
             self._systems["steady"] = ConstrainedSystem(
-                self.k + self.h, self.constraints, "steady conduction", self.uniform_mode(),
+                self.k + self.h, self.constraints, "steady conduction", self.uniform_mode(), solver=self._solver,
                 advice="add a temperature condition or convection somewhere on the boundary")
         return self._systems["steady"]
+
+    def transient_system(self, dt: float) -> ConstrainedSystem:
+        """The system ``M/dt + K + H`` of a step of ``dt`` s, from the bounded cache."""
+        key = round(dt, 12)
+        if key in self._transient:
+            self._transient.move_to_end(key)
+        else:
+            while len(self._transient) >= self.max_factorizations:
+                self._transient.popitem(last=False)  # dropped before the new one is built: peak memory
+            self._transient[key] = ConstrainedSystem(self.m / dt + self.k + self.h, self.constraints,
+                                                     "transient conduction", solver=self._solver)
+        return self._transient[key]
 
     def steady(self, t: float = 0.0) -> np.ndarray:
         """Steady temperature coefficients (n,), K."""
@@ -142,11 +178,8 @@ class ThermalProblem:
         temp = np.array(initial, dtype=float)
         for step, (t0, t1) in enumerate(zip(times[:-1], times[1:], strict=True), start=1):
             dt = float(t1 - t0)
-            key = round(dt, 12)
-            if key not in self._systems:
-                self._systems[key] = ConstrainedSystem(self.m / dt + self.k + self.h, self.constraints,
-                                                       "transient conduction")
-            self._systems[key].what = f"transient conduction, step {step} (t = {t1:.6g} s)"
+            system = self.transient_system(dt)
+            system.what = f"transient conduction, step {step} (t = {t1:.6g} s)"
             rhs = self.m @ temp / dt + self.load(t1)
-            temp = self._systems[key].solve(rhs, float(t1))
+            temp = system.solve(rhs, float(t1))
             yield float(t1), temp

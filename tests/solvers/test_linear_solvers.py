@@ -1,0 +1,202 @@
+"""The solvers behind ``LinearSolver``: AMG against SuperLU, the automatic choice, failures."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from lmesim.basis.body import BodyBasis
+from lmesim.core.errors import SolverError
+from lmesim.geometry.discretization import Discretization
+from lmesim.geometry.nodesets import rectangle_nodes, rz_section_nodes
+from lmesim.geometry.regions import boundary_point_mask, node_mask
+from lmesim.physics.conditions import Convection, NodalValue, Traction
+from lmesim.solvers import linear
+from lmesim.solvers.constraints import Constraints, TiedGroup
+from lmesim.solvers.elastic import ElasticProblem, RigidPlaten, rigid_modes
+from lmesim.solvers.linear import (
+    AUTO_AMG_MIN_UNKNOWNS,
+    AMGSolver,
+    DirectSolver,
+    checked_solve,
+    make_solver,
+)
+from lmesim.solvers.system import ConstrainedSystem
+from lmesim.solvers.thermal import ThermalProblem
+
+
+@pytest.fixture(autouse=True)
+def _small_coarse_grid(monkeypatch):
+    """Test problems have a few hundred unknowns: a coarse level of 20 makes real multigrid hierarchies."""
+    monkeypatch.setattr(linear, "AMG_MAX_COARSE", 20)
+
+
+def _disc(nx=24, ny=8, kind="planar"):
+    if kind == "axisymmetric":  # a hollow cylinder r in [0.05, 0.15], z in [0, 0.3]
+        return Discretization.build(rz_section_nodes(0.05, 0.15, 0.0, 0.3, [ny, nx], 0.2, 3), kind="axisymmetric")
+    return Discretization.build(rectangle_nodes([0, 0], [0.3, 0.1], [nx, ny], 0.2, 3))
+
+
+def _thermal(solver, correction="symmetric", **kw):
+    disc = _disc()
+    bb = BodyBasis.build(disc, 1.8, correction=correction)
+    return ThermalProblem(bb, 7850.0, 500.0, 46.0, [NodalValue(node_mask(disc, "x_min"), 793.15)],
+                          convections=[Convection(boundary_point_mask(disc, "x_max"), 25.0, 293.15)],
+                          linear_solver=solver, **kw)
+
+
+def _elastic(solver, correction="symmetric", kind="planar", platen=False):
+    disc = _disc(kind=kind)
+    bb = BodyBasis.build(disc, 1.8, correction=correction)
+    clamp = node_mask(disc, "y_min" if kind == "axisymmetric" else "x_min")
+    bcs = [NodalValue(clamp, 0.0, i) for i in range(2)]
+    tractions = [Traction(boundary_point_mask(disc, "x_max"), [1e6, -2e6])]
+    platens = [RigidPlaten("top", node_mask(disc, "y_max") & ~clamp, 1, force=-5e3)] if platen else []
+    return ElasticProblem(bb, 200e9, 0.3, bcs, tractions, platens, linear_solver=solver)
+
+
+def _close(a, b, rel):
+    assert np.abs(a - b).max() <= rel * np.abs(b).max(), np.abs(a - b).max() / np.abs(b).max()
+
+
+@pytest.mark.parametrize("correction", ["symmetric", True], ids=["symmetric_cg", "test_side_bicgstab"])
+def test_amg_steady_conduction_matches_superlu(correction):
+    direct = _thermal("direct", correction).steady()
+    problem = _thermal("amg", correction)
+    amg = problem.steady()
+    assert problem.steady_system().solver.name == "amg"
+    assert problem.steady_system().solver.symmetric == (correction != True)  # noqa: E712
+    _close(amg - 293.15, direct - 293.15, 1e-8)
+
+
+@pytest.mark.parametrize("kind, platen, correction", [
+    ("planar", False, "symmetric"), ("planar", True, "symmetric"), ("axisymmetric", False, "symmetric"),
+    ("planar", False, True)], ids=["plane_strain", "with_platen", "axisymmetric", "test_side"])
+def test_amg_elasticity_matches_superlu(kind, platen, correction):
+    direct = _elastic("direct", correction, kind, platen).solve()
+    amg = _elastic("amg", correction, kind, platen).solve()
+    _close(amg, direct, 1e-8)
+
+
+def test_rigid_modes_help_the_elastic_hierarchy():
+    """Smoothed aggregation with the rigid motions as near-null space needs fewer iterations than with none."""
+    problem = _elastic("direct")
+    system = problem.system()
+    b = system.reduced @ np.random.default_rng(0).standard_normal(system.reduced.shape[0])
+    its = []
+    for near_null in (system.reduced_modes(rigid_modes(problem.bb.disc.nodes, "planar")), None):
+        factor = AMGSolver().factorize(system.reduced, near_null=near_null)
+        checked_solve(factor, system.reduced, b, "elastic solve")
+        its.append(factor.iterations)
+    assert its[0] < its[1], its
+
+
+def test_transient_amg_matches_superlu_and_warm_starts():
+    times = np.concatenate([[0.0], np.cumsum(np.full(6, 20.0))])
+    runs = {}
+    for name in ("direct", "amg"):
+        problem = _thermal(name)
+        initial = np.full(problem.bb.disc.n_nodes, 293.15)
+        runs[name] = [temp.copy() for _, temp in problem.transient(initial, times)]
+    for a, d in zip(runs["amg"], runs["direct"], strict=True):
+        _close(a - 293.15, d - 293.15, 1e-8)
+
+
+def test_amg_that_does_not_converge_names_the_problem():
+    problem = _thermal("amg")
+    system = problem.steady_system()
+    system._factor.maxiter = 1  # noqa: SLF001 -- one V-cycle cannot reach 1e-10
+    with pytest.raises(SolverError, match=r"^steady conduction: the AMG-preconditioned CG .* did not converge.*"
+                                          r"linear_solver = \"direct\""):
+        system.solve(problem.load(0.0))
+
+
+def test_amg_solves_several_right_hand_sides():
+    a = sp.diags([-1.0, 2.05, -1.0], [-1, 0, 1], shape=(400, 400)).tocsr()
+    rhs = np.random.default_rng(1).standard_normal((400, 3))
+    x = checked_solve(AMGSolver().factorize(a), a, rhs, "test")
+    assert x.shape == (400, 3)
+    _close(x, DirectSolver().factorize(a).solve(rhs), 1e-8)
+
+
+def test_amg_zero_rhs_gives_zero():
+    a = sp.diags([-1.0, 2.05, -1.0], [-1, 0, 1], shape=(50, 50)).tocsr()
+    assert not AMGSolver().factorize(a).solve(np.zeros(50)).any()
+
+
+def test_automatic_choice_by_size_and_definiteness():
+    assert make_solver("auto", AUTO_AMG_MIN_UNKNOWNS - 1).name == "superlu"
+    assert make_solver("auto", AUTO_AMG_MIN_UNKNOWNS).name == "amg"
+    assert make_solver("auto", 10 * AUTO_AMG_MIN_UNKNOWNS, definite=False).name == "superlu"
+    assert make_solver("direct", 10 * AUTO_AMG_MIN_UNKNOWNS).name == "superlu"
+    assert make_solver("amg", 10).name == "amg"
+    assert make_solver("amg", 10, symmetric=False).symmetric is False
+    assert make_solver("amg", 10, definite=False).symmetric is False  # no CG on an indefinite matrix
+    assert make_solver("amg", 10, tol=1e-12).tol == 1e-12
+    with pytest.raises(ValueError, match="unknown linear solver 'pardiso'"):
+        make_solver("pardiso", 10)
+
+
+def test_auto_solver_of_a_small_problem_is_direct():
+    problem = _thermal("auto")
+    problem.steady()
+    assert problem.steady_system().solver.name == "superlu"
+
+
+def test_constrained_system_passes_group_means_as_near_null_space():
+    c = Constraints(6)
+    c.fix(np.array([0]), 0.0)
+    c.tie(TiedGroup("g", np.array([3, 4, 5]), force=lambda t: 1.0))
+    a = sp.diags([-1.0, 2.0, -1.0], [-1, 0, 1], shape=(6, 6)).tocsr() + sp.eye(6)
+    system = ConstrainedSystem(a, c, "test")
+    b = system.reduced_modes({"r": np.array([9.0, 1.0, 2.0, 3.0, 4.0, 8.0])})
+    np.testing.assert_allclose(b.ravel(), [1.0, 2.0, 5.0])
+    assert system.reduced_modes(None) is None
+
+
+class _Counting:
+    """A direct solver that counts its factorisations."""
+
+    name = "counting"
+
+    def __init__(self):
+        self.count = 0
+
+    def factorize(self, matrix):
+        self.count += 1
+        return DirectSolver().factorize(matrix)
+
+
+def test_graded_grid_keeps_a_bounded_cache_with_unchanged_results():
+    from lmesim.solvers.stepping import time_grid
+
+    times = time_grid(3600.0, 200.0, 1.0, 1.15)
+    distinct = len({round(float(d), 12) for d in np.diff(times)})
+    assert distinct > 20
+    results = {}
+    for size in (2, 1000):
+        problem = _thermal("direct", max_factorizations=size)
+        counter = _Counting()
+        problem._solver = lambda n, c=counter: c  # noqa: SLF001 -- count what the cache builds
+        initial = np.full(problem.bb.disc.n_nodes, 293.15)
+        results[size] = []
+        for _, temp in problem.transient(initial, times):
+            results[size].append(temp.copy())
+            assert len(problem._transient) <= size  # noqa: SLF001
+        assert counter.count == distinct  # a monotone graded grid never needs a dropped one again
+    for a, b in zip(results[2], results[1000], strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_cache_is_least_recently_used():
+    problem = _thermal("direct", max_factorizations=2)
+    first = problem.transient_system(1.0)
+    problem.transient_system(2.0)
+    assert problem.transient_system(1.0) is first  # used again: now the most recent
+    problem.transient_system(3.0)  # drops 2.0, the least recently used
+    assert list(problem._transient) == [1.0, 3.0]  # noqa: SLF001
+    assert problem.transient_system(1.0) is first
+
+
+def test_cache_size_below_one_is_refused():
+    with pytest.raises(ValueError, match="max_factorizations"):
+        _thermal("direct", max_factorizations=0)
