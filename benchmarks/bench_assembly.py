@@ -1,13 +1,20 @@
-"""Assembly and solve times: conduction (scalar) and elasticity (2 dofs/node), 2D.
+"""Pattern, assembly (and optionally solve) times: conduction (scalar) and elasticity (2 dofs/node), 2D.
 
-Run: ``.venv/bin/python benchmarks/bench_assembly.py [--max-points 1000000]``.
-Serial assembly kernels (numba); scipy SuperLU for the solve.
+Run: ``.venv/bin/python benchmarks/bench_assembly.py [--max-points 1000000] [--threads 1 2] [--solve]``.
+For each size the basis is built once; then, for each thread count (``numba.set_num_threads``),
+the best of ``--repeat`` runs of the thermal and elastic pattern construction and assembly
+(after a warm-up call, so JIT compilation and cache loading are not timed). ``memory`` is
+what the pattern object holds in numpy arrays (its CSR arrays included), in MB. The
+solve (scipy SuperLU of the Dirichlet-reduced system) is optional and run once.
 """
 
 import argparse
+import logging
+import os
 import platform
 import time
 
+import numba
 import numpy as np
 
 from lmesim.assembly.pattern import SparsityPattern
@@ -18,53 +25,77 @@ from lmesim.physics.conduction import conductivity_matrix
 from lmesim.physics.elasticity import stiffness_matrix
 from lmesim.solvers.system import DirichletSystem
 
+log = logging.getLogger("bench_assembly")
 
-def bench(target_points: int) -> dict:
-    n = max(2, int(round(np.sqrt(target_points / 6))))
-    disc = Discretization.build(rectangle_nodes([0, 0], [1, 1], [n, n], 0.2, 1))
-    t0 = time.perf_counter()
-    bb = BodyBasis.build(disc, 1.8)
-    t1 = time.perf_counter()
-    p1 = SparsityPattern(bb.sf, 1)
-    t2 = time.perf_counter()
-    conductivity_matrix(bb, p1, np.full(disc.points.count, 46.0))  # warm
-    t3 = time.perf_counter()
-    k = conductivity_matrix(bb, p1, np.full(disc.points.count, 46.0))
-    t4 = time.perf_counter()
-    fixed = np.zeros(disc.n_nodes, dtype=bool)
-    fixed[disc.nodes[:, 0] < 1e-12] = True
-    sys_ = DirichletSystem(k, fixed)
-    sys_.solve(np.ones(disc.n_nodes), np.zeros(fixed.sum()))
-    t5 = time.perf_counter()
-    p2 = SparsityPattern(bb.sf, 2)
-    t6 = time.perf_counter()
-    ke = stiffness_matrix(bb, p2, 200e9, 0.3)
-    t7 = time.perf_counter()
-    fixed2 = np.repeat(fixed, 2)
-    solve2 = float("nan")
-    if disc.points.count <= 200_000:  # SuperLU fill-in makes the 1e6 elastic solve impractical here
-        DirichletSystem(ke, fixed2).solve(np.ones(2 * disc.n_nodes), np.zeros(fixed2.sum()))
-        solve2 = time.perf_counter() - t7
-    return dict(points=disc.points.count, nodes=disc.n_nodes, basis=t1 - t0, pattern1=t2 - t1,
-                assemble1=t4 - t3, solve1=t5 - t4, nnz1=p1.nnz, pattern2=t6 - t5, assemble2=t7 - t6,
-                solve2=solve2, nnz2=p2.nnz, neighbours=float(bb.sf.neighbour_counts().mean()))
+
+def _best(fn, repeat: int) -> tuple[float, object]:
+    best, out = float("inf"), None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def _memory_mb(pattern: SparsityPattern) -> float:
+    return sum(v.nbytes for v in vars(pattern).values() if isinstance(v, np.ndarray)) / 1e6
+
+
+def bench(bb: BodyBasis, threads: int, repeat: int, solve: bool) -> dict:
+    numba.set_num_threads(threads)
+    disc = bb.disc
+    k_th = np.full(disc.points.count, 46.0)
+    SparsityPattern(bb.sf, 1)  # warm: JIT / cache loading
+    t_p1, p1 = _best(lambda: SparsityPattern(bb.sf, 1), repeat)
+    conductivity_matrix(bb, p1, k_th)
+    t_a1, k = _best(lambda: conductivity_matrix(bb, p1, k_th), repeat)
+    t_p2, p2 = _best(lambda: SparsityPattern(bb.sf, 2), repeat)
+    stiffness_matrix(bb, p2, 200e9, 0.3)
+    t_a2, ke = _best(lambda: stiffness_matrix(bb, p2, 200e9, 0.3), repeat)
+    s1 = s2 = float("nan")
+    if solve:
+        fixed = disc.nodes[:, 0] < 1e-12
+        t0 = time.perf_counter()
+        DirichletSystem(k, fixed).solve(np.ones(disc.n_nodes), np.zeros(fixed.sum()))
+        s1 = time.perf_counter() - t0
+        if disc.points.count <= 200_000:  # SuperLU fill-in makes the 1e6 elastic solve impractical
+            fixed2 = np.repeat(fixed, 2)
+            t0 = time.perf_counter()
+            DirichletSystem(ke, fixed2).solve(np.ones(2 * disc.n_nodes), np.zeros(fixed2.sum()))
+            s2 = time.perf_counter() - t0
+    return dict(pattern1=t_p1, assemble1=t_a1, nnz1=p1.nnz, mem1=_memory_mb(p1), solve1=s1,
+                pattern2=t_p2, assemble2=t_a2, nnz2=p2.nnz, mem2=_memory_mb(p2), solve2=s2)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--max-points", type=int, default=1_000_000)
+    ap.add_argument("--sizes", type=int, nargs="+", default=[10_000, 100_000, 1_000_000])
+    ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--solve", action="store_true", help="also time the SuperLU solves (once)")
     args = ap.parse_args()
-    print(f"# {platform.machine()} {platform.processor()}, Python {platform.python_version()}")
-    print("| material points | nodes | neighbours | basis+correction [s] | thermal: pattern / assembly / "
-          "solve [s] (nnz) | elastic: pattern / assembly / solve [s] (nnz) |")
-    print("|---|---|---|---|---|---|")
-    for size in (10_000, 100_000, 1_000_000):
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    log.info("# %s %s, %d cpus, Python %s, numba %s", platform.machine(), platform.processor(), os.cpu_count(),
+             platform.python_version(), numba.__version__)
+    log.info("| material points | nodes | neighbours | threads | basis [s] | thermal: pattern / assembly [s] "
+             "(nnz, MB) | elastic: pattern / assembly [s] (nnz, MB) | solve thermal / elastic [s] |")
+    log.info("|---|---|---|---|---|---|---|---|")
+    for size in args.sizes:
         if size > args.max_points:
             continue
-        r = bench(size)
-        print(f"| {r['points']:,} | {r['nodes']:,} | {r['neighbours']:.1f} | {r['basis']:.2f} | "
-              f"{r['pattern1']:.2f} / {r['assemble1']:.2f} / {r['solve1']:.2f} ({r['nnz1']:,}) | "
-              f"{r['pattern2']:.2f} / {r['assemble2']:.2f} / {r['solve2']:.2f} ({r['nnz2']:,}) |", flush=True)
+        n = max(2, int(round(np.sqrt(size / 6))))
+        disc = Discretization.build(rectangle_nodes([0, 0], [1, 1], [n, n], 0.2, 1))
+        t0 = time.perf_counter()
+        bb = BodyBasis.build(disc, 1.8)
+        t_basis = time.perf_counter() - t0
+        for threads in args.threads:
+            r = bench(bb, threads, args.repeat, args.solve)
+            log.info("| %s | %s | %.1f | %d | %.2f | %.3f / %.3f (%s, %.0f) | %.3f / %.3f (%s, %.0f) | %.2f / %.2f |",
+                     f"{disc.points.count:,}", f"{disc.n_nodes:,}", float(bb.sf.neighbour_counts().mean()), threads,
+                     t_basis, r["pattern1"], r["assemble1"], f"{r['nnz1']:,}", r["mem1"], r["pattern2"],
+                     r["assemble2"], f"{r['nnz2']:,}", r["mem2"], r["solve1"], r["solve2"])
+        del bb, disc
 
 
 if __name__ == "__main__":

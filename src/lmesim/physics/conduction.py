@@ -21,12 +21,14 @@ from lmesim.basis.body import BodyBasis
 
 def conductivity_matrix(bb: BodyBasis, pattern: SparsityPattern,
                         conductivity: np.ndarray) -> sp.csr_matrix:
-    """Conduction matrix K (W/K) with conductivity (m,) W/(m K) per material point."""
+    """Conduction matrix K (W/K) with conductivity (m,) W/(m K) per material point.
+
+    The conductivity is isotropic, so the scalar-coefficient form assembles
+    ``sum_p w_p k_p grad~N_a . grad N_b`` without the (d, d) tensor per point.
+    """
     sf = bb.sf
-    d = sf.dim
     w = bb.disc.points.weight * np.broadcast_to(conductivity, (sf.n_points,))
-    coef = w[:, None, None] * np.eye(d)[None, :, :]  # (m, d, d)
-    return pattern.scalar_form(sf, bb.test_grads, sf.grads, coef)
+    return pattern.isotropic_form(sf, bb.test_grads, sf.grads, w)
 
 
 def capacity_matrix(bb: BodyBasis, pattern: SparsityPattern,

@@ -1,0 +1,210 @@
+"""Row-parallel assembly kernels with an O(1) scatter (numba).
+
+Each kernel runs over blocks of nodes in parallel; a node's rows are written only by the
+thread that owns the node, through the node -> (material point, CSR entry) adjacency, so
+there are no write races. The position of an entry is found in O(1) through a column
+map, one per block of rows: for the current node ``a`` it holds, for every node ``b`` of
+row ``a`` of the node graph, ``b``'s rank in that row. Every dof row of node ``a`` has
+the same node columns (the pattern is the node graph expanded by the stride), so the
+entry of dof row ``R`` and dof column ``b * s + c`` is ``indptr[R] + s * rank(b) + c``.
+The map is only read for nodes of the current row, which it has just written, so it
+needs no clearing between rows. It costs n integers per block; precomputed positions
+per (point, pair) would cost ``sum_p k_p^2`` integers (1.6e8 bytes at 1e5 points, about
+20 times the pattern; docs/performance.md compares the two).
+
+The operators are contracted with the coefficient once per (point, test entry), so the
+inner loop over trial entries is a short dot product: ``q`` multiplications for a scalar
+form, ``d^2 (d + h)`` for a vector one (``h = 1`` with hoop terms, else 0).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+_BLOCKS = 64
+
+
+@njit(cache=True, inline="always")
+def _fill_map(colmap, indptr, indices, row, stride):  # pragma: no cover - compiled
+    """Ranks of the node columns of dof row ``row`` in ``colmap``; returns the row's start."""
+    start = indptr[row]
+    for j in range((indptr[row + 1] - start) // stride):
+        colmap[indices[start + stride * j] // stride] = j
+    return start
+
+
+@njit(cache=True, parallel=True)
+def scatter_scalar(indptr, indices, offsets, nbr, node_ptr, node_points, node_entries, test_op, trial_op, coef,
+                   stride, off):  # pragma: no cover - compiled
+    """``K_ab = sum_p sum_kl test_op[a,k] coef[p,k,l] trial_op[b,l]`` into the dofs ``a * stride + off``.
+
+    test_op, trial_op : (nnz, q); coef : (m, q, q) weights included. Returns data (pattern nnz,).
+    """
+    n = node_ptr.shape[0] - 1
+    q = test_op.shape[1]
+    data = np.zeros(indices.shape[0])
+    nblocks = max(1, min(n, _BLOCKS))
+    for blk in prange(nblocks):
+        colmap = np.empty(indptr.shape[0] // stride + 1, dtype=np.int64)
+        c = np.empty(q)
+        for a in range(blk * n // nblocks, (blk + 1) * n // nblocks):
+            row = a * stride + off
+            start = _fill_map(colmap, indptr, indices, row, stride)
+            for t in range(node_ptr[a], node_ptr[a + 1]):
+                p = node_points[t]
+                ea = node_entries[t]
+                for l in range(q):
+                    s = 0.0
+                    for k in range(q):
+                        s += test_op[ea, k] * coef[p, k, l]
+                    c[l] = s
+                for eb in range(offsets[p], offsets[p + 1]):
+                    s = 0.0
+                    for l in range(q):
+                        s += c[l] * trial_op[eb, l]
+                    data[start + stride * colmap[nbr[eb]] + off] += s
+    return data
+
+
+@njit(cache=True, parallel=True)
+def scatter_isotropic(indptr, indices, offsets, nbr, node_ptr, node_points, node_entries, test_op, trial_op, coef,
+                      stride, off):  # pragma: no cover - compiled
+    """``K_ab = sum_p coef[p] test_op[a] . trial_op[b]`` (a scalar coefficient (m,): isotropic conduction)."""
+    n = node_ptr.shape[0] - 1
+    q = test_op.shape[1]
+    data = np.zeros(indices.shape[0])
+    nblocks = max(1, min(n, _BLOCKS))
+    for blk in prange(nblocks):
+        colmap = np.empty(indptr.shape[0] // stride + 1, dtype=np.int64)
+        c = np.empty(q)
+        for a in range(blk * n // nblocks, (blk + 1) * n // nblocks):
+            row = a * stride + off
+            start = _fill_map(colmap, indptr, indices, row, stride)
+            for t in range(node_ptr[a], node_ptr[a + 1]):
+                p = node_points[t]
+                ea = node_entries[t]
+                for k in range(q):
+                    c[k] = coef[p] * test_op[ea, k]
+                for eb in range(offsets[p], offsets[p + 1]):
+                    s = 0.0
+                    for k in range(q):
+                        s += c[k] * trial_op[eb, k]
+                    data[start + stride * colmap[nbr[eb]] + off] += s
+    return data
+
+
+@njit(cache=True, parallel=True)
+def scatter_vector(indptr, indices, offsets, nbr, node_ptr, node_points, node_entries, test_grad, trial_grad,
+                   test_hoop, trial_hoop, tangent, hoop, stride, off):  # pragma: no cover - compiled
+    """The tangent of a displacement-gradient energy into the d dofs ``a * stride + off + i``.
+
+    ``K_(a i)(b j) = sum_p dF_mn/du_ai A_p[m,n,r,s] dF_rs/du_bj`` with ``dF_iK/du_ai = G_aK``
+    and, when ``hoop``, ``dF_22/du_a0 = N_a / r``. Per (point, test entry) the tangent is
+    contracted with the test side into ``C[i, j, l]`` (l < d: trial gradient, l = d: trial hoop).
+    """
+    n = node_ptr.shape[0] - 1
+    d = test_grad.shape[1]
+    h = 1 if hoop else 0
+    data = np.zeros(indices.shape[0])
+    nblocks = max(1, min(n, _BLOCKS))
+    for blk in prange(nblocks):
+        colmap = np.empty(indptr.shape[0] // stride + 1, dtype=np.int64)
+        C = np.zeros((d, d, d + 1))
+        starts = np.empty(d, dtype=np.int64)
+        for a in range(blk * n // nblocks, (blk + 1) * n // nblocks):
+            _fill_map(colmap, indptr, indices, a * stride + off, stride)
+            for i in range(d):
+                starts[i] = indptr[a * stride + off + i] + off
+            for t in range(node_ptr[a], node_ptr[a + 1]):
+                p = node_points[t]
+                ea = node_entries[t]
+                for i in range(d):
+                    for j in range(d):
+                        for l in range(d):
+                            s = 0.0
+                            for k in range(d):
+                                s += test_grad[ea, k] * tangent[p, i, k, j, l]
+                            if h == 1 and i == 0:
+                                s += test_hoop[ea] * tangent[p, 2, 2, j, l]
+                            C[i, j, l] = s
+                    if h == 1:
+                        s = 0.0
+                        for k in range(d):
+                            s += test_grad[ea, k] * tangent[p, i, k, 2, 2]
+                        if i == 0:
+                            s += test_hoop[ea] * tangent[p, 2, 2, 2, 2]
+                        C[i, 0, d] = s
+                for eb in range(offsets[p], offsets[p + 1]):
+                    col = stride * colmap[nbr[eb]]
+                    for i in range(d):
+                        for j in range(d):
+                            s = 0.0
+                            for l in range(d):
+                                s += C[i, j, l] * trial_grad[eb, l]
+                            if h == 1 and j == 0:
+                                s += C[i, 0, d] * trial_hoop[eb]
+                            data[starts[i] + col + j] += s
+    return data
+
+
+@njit(cache=True, parallel=True)
+def scatter_mixed(indptr, indices, offsets, nbr, node_ptr, node_points, node_entries, grad, hoop, scalar_op, coef,
+                  stride, off_v, off_s):  # pragma: no cover - compiled
+    """The vector x scalar block ``K_(a i)(b)`` and its transpose ``K_(a)(b j)`` in node a's rows.
+
+    ``K_(a i)(b) = sum_p sum_l [sum_k G_a,k coef[p,i,k,l] + [i = 0] hoop_a coef[p,2,2,l]] S_b,l``.
+    Per (point, entry ea) two contractions: ``V[i, l]`` (vector test side, for the u-T row)
+    and ``E[j, k]`` (scalar side, for the T-u row: ``K_(a)(b j) = sum_k G_b,k E[j, k] +
+    [j = 0] hoop_b E[0, d]``).
+    """
+    n = node_ptr.shape[0] - 1
+    d = grad.shape[1]
+    q = scalar_op.shape[1]
+    data = np.zeros(indices.shape[0])
+    nblocks = max(1, min(n, _BLOCKS))
+    for blk in prange(nblocks):
+        colmap = np.empty(indptr.shape[0] // stride + 1, dtype=np.int64)
+        V = np.empty((d, q))
+        E = np.empty((d, d + 1))
+        starts = np.empty(d, dtype=np.int64)
+        for a in range(blk * n // nblocks, (blk + 1) * n // nblocks):
+            _fill_map(colmap, indptr, indices, a * stride + off_v, stride)
+            for i in range(d):
+                starts[i] = indptr[a * stride + off_v + i] + off_s
+            start_s = indptr[a * stride + off_s] + off_v
+            for t in range(node_ptr[a], node_ptr[a + 1]):
+                p = node_points[t]
+                ea = node_entries[t]
+                for i in range(d):
+                    for l in range(q):
+                        s = 0.0
+                        for k in range(d):
+                            s += grad[ea, k] * coef[p, i, k, l]
+                        if i == 0:
+                            s += hoop[ea] * coef[p, 2, 2, l]
+                        V[i, l] = s
+                    for k in range(d):
+                        s = 0.0
+                        for l in range(q):
+                            s += coef[p, i, k, l] * scalar_op[ea, l]
+                        E[i, k] = s
+                s = 0.0
+                for l in range(q):
+                    s += coef[p, 2, 2, l] * scalar_op[ea, l]
+                E[0, d] = s
+                for eb in range(offsets[p], offsets[p + 1]):
+                    col = stride * colmap[nbr[eb]]
+                    for i in range(d):
+                        s = 0.0
+                        for l in range(q):
+                            s += V[i, l] * scalar_op[eb, l]
+                        data[starts[i] + col] += s
+                    for j in range(d):
+                        s = 0.0
+                        for k in range(d):
+                            s += grad[eb, k] * E[j, k]
+                        if j == 0:
+                            s += hoop[eb] * E[0, d]
+                        data[start_s + col + j] += s
+    return data
