@@ -27,6 +27,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_basis.py
 	$(BIN)/python benchmarks/bench_assembly.py
 	$(BIN)/python benchmarks/bench_corrections.py
+	$(BIN)/python benchmarks/bench_solvers.py
 	NUMBA_NUM_THREADS=1 $(BIN)/python benchmarks/bench_materials.py
 	$(BIN)/python benchmarks/bench_materials.py
 

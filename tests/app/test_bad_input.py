@@ -372,6 +372,25 @@ add("time_capacity_matrix_unknown", sub("transient", "dt_s = 10.0", 'dt_s = 10.0
     "capacity_matrix")
 add("time_growth_in_point_case", sub("point", "dt_s = 1.0e-3", "dt_s = 1.0e-3\ngrowth = 1.1"), "growth")
 
+# -- [solver] (linear solver choice: thermal_steady, thermal_transient, elastic_static) -------------
+add("solver_linear_solver_unknown", STEADY + '\n[solver]\nlinear_solver = "pardiso"\n', "linear_solver", "auto")
+add("solver_linear_solver_empty", TRANSIENT + '\n[solver]\nlinear_solver = ""\n', "linear_solver")
+add("solver_linear_solver_number", ELASTIC + "\n[solver]\nlinear_solver = 1\n", "linear_solver")
+add("solver_linear_solver_list", STEADY + '\n[solver]\nlinear_solver = ["amg"]\n', "linear_solver")
+add("solver_linear_solver_upper_case", ELASTIC + '\n[solver]\nlinear_solver = "AMG"\n', "linear_solver")
+add("solver_amg_tol_nan", STEADY + "\n[solver]\namg_tol = nan\n", "amg_tol", "finite")
+add("solver_amg_tol_inf", TRANSIENT + "\n[solver]\namg_tol = inf\n", "amg_tol", "finite")
+add("solver_amg_tol_negative", ELASTIC + "\n[solver]\namg_tol = -1e-10\n", "amg_tol")
+add("solver_amg_tol_zero", STEADY + "\n[solver]\namg_tol = 0.0\n", "amg_tol")
+add("solver_amg_tol_too_loose", TRANSIENT + "\n[solver]\namg_tol = 1e-3\n", "amg_tol", "1e-08")
+add("solver_amg_tol_too_tight", ELASTIC + "\n[solver]\namg_tol = 1e-20\n", "amg_tol", "1e-14")
+add("solver_amg_tol_string", STEADY + '\n[solver]\namg_tol = "1e-10"\n', "amg_tol")
+add("solver_amg_tol_bool", ELASTIC + "\n[solver]\namg_tol = true\n", "amg_tol")
+add("solver_amg_tol_empty_table", STEADY + "\n[solver]\namg_tol = {}\n", "amg_tol")
+add("solver_unknown_key", TRANSIENT + "\n[solver]\namg_tolerance = 1e-10\n", "amg_tolerance", "amg_tol")
+add("solver_not_a_table", STEADY.replace("[case]", 'solver = "amg"\n[case]'), "solver")
+add("solver_in_point_case", POINT + '\n[solver]\nlinear_solver = "direct"\n', "[solver]")
+
 # -- [[bc]] -----------------------------------------------------------------------------------
 add("bc_type_unknown", sub("transient", 'type = "temperature"', 'type = "temprature"'), "type", "temprature")
 add("bc_type_missing", sub("transient", 'type = "temperature"\n', ""), "type")

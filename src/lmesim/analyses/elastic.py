@@ -19,6 +19,7 @@ import numpy as np
 from lmesim.analyses.base import Step, register
 from lmesim.analyses.common import BASIS, GEOMETRY, PROBE, REGION, MeshAnalysis, nodal_average
 from lmesim.analyses.material_keys import ALWAYS, fill_from_preset, require
+from lmesim.analyses.solver_keys import SOLVER, solver_options
 from lmesim.core.case import time_value
 from lmesim.core.errors import SolverError
 from lmesim.core.outputs import FieldFrame, PlotRequest
@@ -75,7 +76,7 @@ class ElasticStatic(MeshAnalysis):
 
     name = "elastic_static"
     description = "static small-strain linear elasticity"
-    sections: ClassVar = {"geometry": GEOMETRY, "basis": BASIS, "reference": REFERENCE}
+    sections: ClassVar = {"geometry": GEOMETRY, "basis": BASIS, "reference": REFERENCE, "solver": SOLVER}
     arrays: ClassVar = {"probe": PROBE}
     material_keys: ClassVar = (*ALWAYS, "young_Pa", "poisson")
     bc_types = ELASTIC_BCS
@@ -149,7 +150,7 @@ class ElasticStatic(MeshAnalysis):
         m = self.case["material"]
         try:
             self.problem = ElasticProblem(self.bb, m["young_Pa"], m["poisson"], self._disps, self._tracts,
-                                          self._platens)
+                                          self._platens, **solver_options(self.case.get("solver")))
         except ValueError as exc:
             raise self.case.error(f"[[bc]] rigid_platen: {exc}") from None
 

@@ -18,6 +18,7 @@ import numpy as np
 from lmesim.analyses.base import Step, register
 from lmesim.analyses.common import BASIS, GEOMETRY, PROBE, REGION, MeshAnalysis
 from lmesim.analyses.material_keys import ALWAYS, fill_from_preset, require
+from lmesim.analyses.solver_keys import SOLVER, solver_options
 from lmesim.analyses.timekeys import MAX_STEPS, check_time
 from lmesim.core.case import time_value
 from lmesim.core.errors import SolverError
@@ -96,7 +97,7 @@ class _Thermal(MeshAnalysis):
         lumped = self.case.get("time").get("capacity_matrix") == "lumped"
         self.problem = ThermalProblem(self.bb, m.get("density_kg_m3") or 1.0, m.get("heat_capacity_J_kgK") or 1.0,
                                       m["conductivity_W_mK"], self._temps, self._fluxes, self._convs,
-                                      lumped_capacity=lumped)
+                                      lumped_capacity=lumped, **solver_options(self.case.get("solver")))
         self._max_err = 0.0
         self._probe_x = self.probe_points()
 
@@ -209,7 +210,7 @@ class ThermalSteady(_Thermal):
 
     name = "thermal_steady"
     description = "steady linear heat conduction"
-    sections: ClassVar = {"geometry": GEOMETRY, "basis": BASIS, "reference": REFERENCE}
+    sections: ClassVar = {"geometry": GEOMETRY, "basis": BASIS, "reference": REFERENCE, "solver": SOLVER}
     arrays: ClassVar = {"probe": PROBE}
 
     def steps(self) -> Iterator[Step]:
@@ -225,7 +226,7 @@ class ThermalTransient(_Thermal):
     name = "thermal_transient"
     description = "transient linear heat conduction (backward Euler)"
     sections: ClassVar = {"geometry": GEOMETRY, "basis": BASIS, "reference": REFERENCE, "initial": INITIAL,
-                          "time": TIME}
+                          "time": TIME, "solver": SOLVER}
     required_sections = ("geometry", "time")
     material_keys: ClassVar = (*ALWAYS, "density_kg_m3", "conductivity_W_mK", "heat_capacity_J_kgK")
 

@@ -18,6 +18,20 @@ from lmesim.solvers.constraints import Constraints
 from lmesim.solvers.linear import DirectSolver, LinearSolver, checked_solve, null_modes
 
 
+def reduced_modes(t: sp.spmatrix, modes: Mapping[str, np.ndarray] | None) -> np.ndarray | None:
+    """Full-space ``modes`` {name: (N,)} on the reduced unknowns of ``u = T q``, (nq, k): least squares.
+
+    ``T`` (N, nq) has one 1 per row on the unknowns it carries, so ``T^T T`` is diagonal
+    (the size of each tied group) and ``q = T^T r / diag(T^T T)``: a free dof keeps its
+    value, a group takes its mean. None when there are no modes.
+    """
+    if not modes:
+        return None
+    r = np.column_stack([np.asarray(v, dtype=float) for v in modes.values()])
+    counts = np.asarray(t.sum(axis=0)).ravel()
+    return (t.T @ r) / np.maximum(counts, 1.0)[:, None]
+
+
 class ConstrainedSystem:
     """``A u = b`` under :class:`Constraints`, reduced to ``T^T A T q = T^T (b - A g) + f_master``.
 
@@ -62,17 +76,8 @@ class ConstrainedSystem:
                 self._factor = self.solver.factorize(self.reduced)
 
     def reduced_modes(self, modes: Mapping[str, np.ndarray] | None) -> np.ndarray | None:
-        """The full-space ``modes`` (N,) on the reduced unknowns, (nq, k): least squares of ``T q = r``.
-
-        ``T`` has one 1 per row on the unknowns it carries, so ``T^T T`` is diagonal (the
-        size of each tied group) and ``q = T^T r / diag(T^T T)``: a free dof keeps its value,
-        a group takes its mean. None when there are no modes.
-        """
-        if not modes:
-            return None
-        r = np.column_stack([np.asarray(v, dtype=float) for v in modes.values()])
-        counts = np.asarray(self._t.sum(axis=0)).ravel()
-        return (self._t.T @ r) / np.maximum(counts, 1.0)[:, None]
+        """The full-space ``modes`` on the reduced unknowns, (nq, k) (:func:`reduced_modes`)."""
+        return reduced_modes(self._t, modes)
 
     def _free_modes(self, modes: Mapping[str, np.ndarray]) -> list[str]:
         prescribed = self.constraints.prescribed()
