@@ -1,8 +1,12 @@
 """Basis evaluation throughput: material points per second per core (2D and 3D).
 
-Run: ``.venv/bin/python benchmarks/bench_basis.py [--max-points 1000000]``.
-Single-threaded (NUMBA_NUM_THREADS=1) so the figure is per core; the neighbour
-search (scipy KD-tree) is timed apart from the LME Newton solve.
+Run: ``.venv/bin/python benchmarks/bench_basis.py [--sizes 10000 100000] [--repeat 3]``.
+Single-threaded (NUMBA_NUM_THREADS=1) so the figure is per core. The headline figure
+is "search+LME": neighbour search (host-simplex vertices included) plus the multiplier
+solve with values and gradients, through the public ``LMEBasis`` API, best of
+``--repeat`` runs. ``--reference`` also times the previous path (scipy KD-tree search
+and the reference kernel of ``lmesim.basis.kernels_reference``) on the same points and
+reports the largest difference of the values and gradients.
 """
 
 import os
@@ -10,15 +14,20 @@ import os
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
+import logging  # noqa: E402
 import platform  # noqa: E402
 import time  # noqa: E402
+
+import numpy as np  # noqa: E402
 
 from lmesim.basis.lme import LMEBasis  # noqa: E402
 from lmesim.geometry.discretization import Discretization  # noqa: E402
 from lmesim.geometry.nodesets import grid_nodes  # noqa: E402
 
+log = logging.getLogger("bench_basis")
 
-def bench(dim: int, target_points: int, gamma: float) -> dict:
+
+def _problem(dim: int, target_points: int):
     per_simplex = 3 if dim == 2 else 4
     simplices_per_cell = 2 if dim == 2 else 6
     cells = target_points / (per_simplex * simplices_per_cell)
@@ -26,41 +35,96 @@ def bench(dim: int, target_points: int, gamma: float) -> dict:
     nodes = grid_nodes([0.0] * dim, [1.0] * dim, [n] * dim, 0.2, 1)
     disc = Discretization.build(nodes, points_per_simplex=per_simplex)
     mp = disc.points
+    return nodes, mp.x, mp.h, disc.simplices[mp.simplex]
+
+
+def _best(fn, repeat: int):
+    best, out = np.inf, None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def _reference_path(basis: LMEBasis, x, h, required):
+    """The previous implementation: KD-tree search, then the reference kernel."""
+    from lmesim.basis.kernels_reference import lme_evaluate_reference
+    from lmesim.basis.neighbours import find_neighbours_kdtree, support_radius
+
+    radius = support_radius(h, basis.gamma, basis.support_tol)
+    off, idx = find_neighbours_kdtree(basis.nodes, x, radius, required)
+    lam = np.zeros_like(x)
+    vals, grads, status, _ = lme_evaluate_reference(x, h, np.full(len(h), basis.gamma), basis.nodes, off, idx,
+                                                    lam, basis.newton_tol, basis.max_iter)
+    return off, idx, vals, grads, status
+
+
+def bench(dim: int, target_points: int, gamma: float, repeat: int, reference: bool) -> dict:
+    nodes, x, h, required = _problem(dim, target_points)
     basis = LMEBasis(nodes, gamma)
-    required = disc.simplices[mp.simplex]
-    basis.evaluate(mp.x[:10], mp.h[:10], required=required[:10])  # compile / load cache
-    t0 = time.perf_counter()
-    nbr = basis.neighbourhoods(mp.x, mp.h, required)
-    t1 = time.perf_counter()
-    sf = basis.evaluate(mp.x, mp.h, required=required, neighbours=nbr)
-    t2 = time.perf_counter()
-    warm = basis.evaluate(mp.x, mp.h, neighbours=nbr, lam0=sf.lam)
-    t3 = time.perf_counter()
-    return dict(dim=dim, gamma=gamma, points=mp.count, nodes=len(nodes),
-                neighbours=float(sf.neighbour_counts().mean()), iterations=float(sf.iterations.mean()),
-                search_s=t1 - t0, lme_s=t2 - t1, lme_warm_s=t3 - t2,
-                lme_rate=mp.count / (t2 - t1), total_rate=mp.count / (t2 - t0),
-                warm_rate=mp.count / (t3 - t2), warm_iterations=float(warm.iterations.mean()))
+    basis.evaluate(x[:10], h[:10], required=required[:10])  # compile / load cache
+    t_search, nbr = _best(lambda: basis.neighbourhoods(x, h, required), repeat)
+    t_lme, sf = _best(lambda: basis.evaluate(x, h, required=required, neighbours=nbr), repeat)
+    t_total, _ = _best(lambda: basis.evaluate(x, h, required=required), repeat)
+    t_warm, warm = _best(lambda: basis.evaluate(x, h, neighbours=nbr, lam0=sf.lam), repeat)
+    m = len(h)
+    row = dict(dim=dim, gamma=gamma, points=m, nodes=len(nodes),
+               neighbours=float(sf.neighbour_counts().mean()), iterations=float(sf.iterations.mean()),
+               search_s=t_search, lme_s=t_lme, total_s=t_total, lme_rate=m / t_lme, total_rate=m / t_total,
+               warm_rate=m / t_warm, warm_iterations=float(warm.iterations.mean()))
+    if reference:
+        _reference_path(basis, x[:10], h[:10], required[:10])  # compile / load cache
+        t_ref, (off, idx, vals, grads, status) = _best(lambda: _reference_path(basis, x, h, required), repeat)
+        row["reference_rate"] = m / t_ref
+        # Compare entry by entry after sorting each row by node index (the order may differ).
+        same = np.array_equal(off, sf.offsets)
+        if same:
+            rows = np.repeat(np.arange(m), np.diff(off))
+            o_ref = np.lexsort((idx, rows))
+            o_new = np.lexsort((sf.indices, rows))
+            same = np.array_equal(idx[o_ref], sf.indices[o_new])
+        row["same_sets"] = bool(same)
+        # Points where the reference kernel alone failed (slivers) are retried by evaluate
+        # from the barycentric multiplier: compare the others.
+        row["reference_failed"] = int(np.count_nonzero(status))
+        if same:
+            ok = status[rows[o_ref]] == 0
+            row["max_diff"] = max(np.abs(vals[o_ref] - sf.values[o_new])[ok].max(),
+                                  (np.abs(grads[o_ref] - sf.grads[o_new]) * h[rows[o_ref], None])[ok].max())
+        else:
+            row["max_diff"] = np.nan
+    return row
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--max-points", type=int, default=1_000_000)
+    ap.add_argument("--sizes", type=int, nargs="+", default=[10_000, 100_000])
+    ap.add_argument("--dims", type=int, nargs="+", default=[2, 3])
+    ap.add_argument("--gamma", type=float, default=1.8)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--reference", action="store_true", help="also time the previous KD-tree + kernel path")
     args = ap.parse_args()
-    print(f"# {platform.machine()} {platform.processor()}, Python {platform.python_version()}, "
-          f"NUMBA_NUM_THREADS={os.environ['NUMBA_NUM_THREADS']}")
-    print("| dim | gamma | material points | nodes | mean neighbours | Newton its | KD search [s] | "
-          "LME [s] | LME pts/s | search+LME pts/s | warm-start pts/s (its) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
-    for dim in (2, 3):
-        for size in (10_000, 100_000, 1_000_000):
-            if size > args.max_points:
-                continue
-            for gamma in (1.8,) if size != 100_000 else (1.8, 4.0):
-                r = bench(dim, size, gamma)
-                print(f"| {r['dim']}D | {r['gamma']} | {r['points']:,} | {r['nodes']:,} | {r['neighbours']:.1f} | "
-                      f"{r['iterations']:.1f} | {r['search_s']:.2f} | {r['lme_s']:.2f} | {r['lme_rate']:,.0f} | "
-                      f"{r['total_rate']:,.0f} | {r['warm_rate']:,.0f} ({r['warm_iterations']:.1f}) |", flush=True)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    log.info("# %s %s, Python %s, NUMBA_NUM_THREADS=%s, best of %d", platform.machine(), platform.processor(),
+             platform.python_version(), os.environ["NUMBA_NUM_THREADS"], args.repeat)
+    head = ("| dim | gamma | material points | nodes | mean neighbours | Newton its | search [s] | LME [s] | "
+            "LME pts/s | search+LME [s] | search+LME pts/s | warm-start pts/s (its) |")
+    if args.reference:
+        head += " previous path pts/s | same sets | max diff (values, h grads) | retried |"
+    log.info(head)
+    log.info("|" + "---|" * (head.count("|") - 1))
+    for dim in args.dims:
+        for size in args.sizes:
+            r = bench(dim, size, args.gamma, args.repeat, args.reference)
+            line = (f"| {r['dim']}D | {r['gamma']} | {r['points']:,} | {r['nodes']:,} | {r['neighbours']:.1f} | "
+                    f"{r['iterations']:.1f} | {r['search_s']:.3f} | {r['lme_s']:.3f} | {r['lme_rate']:,.0f} | "
+                    f"{r['total_s']:.3f} | {r['total_rate']:,.0f} | {r['warm_rate']:,.0f} "
+                    f"({r['warm_iterations']:.1f}) |")
+            if args.reference:
+                line += (f" {r['reference_rate']:,.0f} | {r['same_sets']} | {r['max_diff']:.1e} | "
+                         f"{r['reference_failed']} |")
+            log.info(line)
 
 
 if __name__ == "__main__":

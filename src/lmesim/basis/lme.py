@@ -1,7 +1,8 @@
 """Local Maximum Entropy basis: values and gradients at arbitrary points.
 
 See :mod:`lmesim.basis.kernels` for the equations (3.16)-(3.21). This module adds
-the neighbour search, warm starts and the error reporting.
+the neighbour search (:mod:`lmesim.basis.neighbours`), warm starts and the error
+reporting.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from lmesim.basis.kernels import (
     STATUS_TOO_FEW,
     lme_evaluate,
 )
-from lmesim.basis.neighbours import find_neighbours, support_radius
+from lmesim.basis.neighbours import find_neighbours, find_neighbours_kdtree, support_radius
 from lmesim.core.errors import InputError
 
 #: Default truncation tolerance of the support radius (formulation notes §1).
@@ -132,7 +133,14 @@ class LMEBasis:
         self.support_tol = float(support_tol)
         self.newton_tol = float(newton_tol)
         self.max_iter = int(max_iter)
-        self.tree = cKDTree(self.nodes)
+        self._tree: cKDTree | None = None
+
+    @property
+    def tree(self) -> cKDTree:
+        """scipy KD-tree over the nodes, built on first use (the search itself uses a cell list)."""
+        if self._tree is None:
+            self._tree = cKDTree(self.nodes)
+        return self._tree
 
     @property
     def dim(self) -> int:
@@ -140,9 +148,15 @@ class LMEBasis:
 
     def neighbourhoods(self, points: np.ndarray, h: np.ndarray,
                        required: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """CSR neighbour lists ``(offsets, indices)`` of ``points`` (m, d) with lengths ``h``."""
+        """CSR neighbour lists ``(offsets, indices)`` of ``points`` (m, d) with lengths ``h`` (m,).
+
+        The nodes within the support radius of each point (cell-list search), plus the
+        ``required`` (m, r) nodes (-1 = none) that the radius missed.
+        """
         radius = support_radius(h, self.gamma, self.support_tol)
-        return find_neighbours(self.tree, points, radius, required)
+        if self.dim > 3:  # the cell list pads coordinates to three
+            return find_neighbours_kdtree(self.tree, points, radius, required)
+        return find_neighbours(self.nodes, points, radius, required)
 
     def evaluate(
         self,

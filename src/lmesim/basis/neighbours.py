@@ -3,6 +3,11 @@
 The support radius follows formulation notes §1 (the corrected eq. 3.22): a node
 ``x_a`` is a neighbour of a point with characteristic length ``h`` when
 ``|x - x_a| < h sqrt(-ln(TOL) / gamma)``, i.e. where ``p_a`` can exceed ``TOL``.
+
+:func:`find_neighbours` is the search in use: a numba cell list
+(:mod:`lmesim.basis.cells`), parallel over points. :func:`find_neighbours_kdtree`, the
+scipy KD-tree search it replaced, is kept as the independent reference of the tests
+(same sets per point) and of ``benchmarks/bench_basis.py``.
 """
 
 from __future__ import annotations
@@ -10,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from lmesim.basis.kernels import merge_required
+from lmesim.basis.cells import CELL_FRACTION, CellGrid, build_cells, cell_neighbours, merge_required, pad3
 
 
 def support_radius(h: np.ndarray, gamma: np.ndarray | float, tol: float) -> np.ndarray:
@@ -26,16 +31,53 @@ def support_radius(h: np.ndarray, gamma: np.ndarray | float, tol: float) -> np.n
 
 
 def find_neighbours(
-    tree: cKDTree,
+    nodes: np.ndarray | CellGrid,
     points: np.ndarray,
     radius: np.ndarray,
     required: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Nodes within ``radius`` of each point, as CSR ``(offsets, indices)``.
+    """Nodes within ``radius`` of each point, and the required nodes, as CSR ``(offsets, indices)``.
 
     Parameters
     ----------
-    tree : KD-tree over the nodes, (n, d)
+    nodes : (n, d) node positions, metres, d <= 3, or a :class:`CellGrid` of them built
+        by :func:`build_cells` (the cell edge is then the grid's)
+    points : (m, d) evaluation points, metres
+    radius : (m,) or scalar support radii, metres
+    required : (m, r) int node indices that must be included (host simplex
+        vertices, so that each point lies in its neighbourhood's hull); -1 = none.
+
+    Returns
+    -------
+    offsets : (m + 1,) int64; indices : (nnz,) int64 (within a row in cell-scan order,
+        then the required nodes the radius missed)
+    """
+    points = np.atleast_2d(np.asarray(points, dtype=float))
+    m = points.shape[0]
+    radius = np.ascontiguousarray(np.broadcast_to(np.asarray(radius, dtype=float), (m,)))
+    grid = nodes if isinstance(nodes, CellGrid) else build_cells(nodes, cell_size(radius))
+    req = (np.zeros((m, 0), dtype=np.int64) if required is None
+           else np.ascontiguousarray(np.asarray(required, dtype=np.int64).reshape(m, -1)))
+    return cell_neighbours(pad3(points), radius, grid.lo, grid.inv_cell, grid.shape, grid.start, grid.order,
+                           grid.xs, grid.nodes3, req)
+
+
+def cell_size(radius: np.ndarray) -> float:
+    """Cell edge (metres) for support radii ``radius`` (m,): a fraction of their median."""
+    return CELL_FRACTION * float(np.median(radius)) if np.size(radius) else 1.0
+
+
+def find_neighbours_kdtree(
+    tree: cKDTree | np.ndarray,
+    points: np.ndarray,
+    radius: np.ndarray,
+    required: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Reference search (scipy KD-tree, adaptive k): same sets as :func:`find_neighbours`.
+
+    Parameters
+    ----------
+    tree : KD-tree over the nodes, or the nodes (n, d)
     points : (m, d) evaluation points, metres
     radius : (m,) support radii, metres
     required : (m, r) int node indices that must be included (host simplex
@@ -45,6 +87,8 @@ def find_neighbours(
     -------
     offsets : (m + 1,) int64; indices : (nnz,) int64 (within a row, sorted by distance)
     """
+    if not isinstance(tree, cKDTree):
+        tree = cKDTree(np.asarray(tree, dtype=float))
     points = np.atleast_2d(np.asarray(points, dtype=float))
     m = points.shape[0]
     n = tree.n

@@ -1,0 +1,245 @@
+"""Cell-list (bucketed) neighbour search for the LME support-radius rule.
+
+The nodes are bucketed once per query into a uniform grid of cubic cells (counting sort,
+cells numbered with the first coordinate fastest), their coordinates copied in cell
+order. A point with support radius ``r`` scans the cells overlapping the box
+``x +- r``: for each row of cells along the first axis the nodes of the whole row are
+contiguous, so a point costs (2r/c + 1)^(d-1) contiguous scans, not one per cell.
+Neighbours are the nodes with ``|x - x_a|^2 < r^2``; the required nodes (host-simplex
+vertices) are appended when the scan did not find them. Two passes, parallel over
+points: count, then fill at the prefix-summed offsets (no per-point allocation, no
+write races). Within a row the neighbours are in scan (cell) order.
+
+Lengths are metres; the coordinates are padded to three so that one kernel serves
+1D, 2D and 3D.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+#: Cell edge as a fraction of the median support radius: finer cells test fewer
+#: candidates (about 50 % of them are neighbours in 2D, 30 % in 3D) at the price of
+#: more row scans; measured best between 0.5 and 0.7 (benchmarks/bench_basis.py).
+CELL_FRACTION = 0.6
+#: At most this many cells per node (plus a constant), so that a few large radii over
+#: a small, sparse node set cannot make the grid huge.
+MAX_CELLS_PER_NODE = 4
+
+
+@dataclass(frozen=True)
+class CellGrid:
+    """Nodes bucketed into a uniform grid of cubic cells.
+
+    Attributes
+    ----------
+    lo : (3,) float64, lower corner of the grid, metres (padded with zeros)
+    inv_cell : float, 1 / cell edge, 1/m
+    shape : (3,) int64, cells per axis (1 on padded axes)
+    start : (ncells + 1,) int64, offsets of each cell's nodes in ``order``
+    order : (n,) int64, node indices in cell order
+    xs : (n, 3) float64, node coordinates in cell order, metres (padded with zeros)
+    nodes3 : (n, 3) float64, node coordinates in node order, padded
+    """
+
+    lo: np.ndarray
+    inv_cell: float
+    shape: np.ndarray
+    start: np.ndarray
+    order: np.ndarray
+    xs: np.ndarray
+    nodes3: np.ndarray
+
+
+def pad3(x: np.ndarray) -> np.ndarray:
+    """(m, d) -> (m, 3) C-contiguous float64, padded with zero coordinates (d <= 3)."""
+    x = np.asarray(x, dtype=float)
+    out = np.zeros((x.shape[0], 3))
+    out[:, : x.shape[1]] = x
+    return out
+
+
+def build_cells(nodes: np.ndarray, cell: float) -> CellGrid:
+    """Bucket ``nodes`` (n, d), d <= 3, into cubic cells of edge ``cell`` (metres, > 0).
+
+    The edge is enlarged (by factors 1.25) until there are at most
+    ``MAX_CELLS_PER_NODE * n + 64`` cells.
+    """
+    nodes3 = pad3(nodes)
+    n = nodes3.shape[0]
+    lo = nodes3.min(axis=0) if n else np.zeros(3)
+    extent = (nodes3.max(axis=0) - lo) if n else np.zeros(3)
+    cell = float(cell) if np.isfinite(cell) and cell > 0 else max(float(extent.max()), 1.0)
+    limit = MAX_CELLS_PER_NODE * n + 64
+    while True:
+        shape = np.floor(extent / cell).astype(np.int64) + 1
+        if np.prod(shape.astype(float)) <= limit:
+            break
+        cell *= 1.25
+    inv_cell = 1.0 / cell
+    start, order = _bucket(nodes3, lo, inv_cell, shape)
+    return CellGrid(lo, inv_cell, shape, start, order, np.ascontiguousarray(nodes3[order]), nodes3)
+
+
+@njit(cache=True)
+def _bucket(nodes3, lo, inv_cell, shape):  # pragma: no cover - compiled
+    """Counting sort of the nodes by cell; returns (start (ncells+1,), order (n,))."""
+    n = nodes3.shape[0]
+    ncells = shape[0] * shape[1] * shape[2]
+    cell_of = np.empty(n, dtype=np.int64)
+    start = np.zeros(ncells + 1, dtype=np.int64)
+    for a in range(n):
+        c = 0
+        for i in range(2, -1, -1):
+            j = int((nodes3[a, i] - lo[i]) * inv_cell)
+            j = min(max(j, 0), shape[i] - 1)
+            c = c * shape[i] + j
+        cell_of[a] = c
+        start[c + 1] += 1
+    for c in range(ncells):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for a in range(n):  # stable: nodes keep their order within a cell
+        c = cell_of[a]
+        order[fill[c]] = a
+        fill[c] += 1
+    return start, order
+
+
+@njit(cache=True, inline="always")
+def _dist2(p, xs, t):  # pragma: no cover - compiled
+    """Squared distance of point ``p`` (3,) to row ``t`` of ``xs``; one formula for every test."""
+    d0 = xs[t, 0] - p[0]
+    d1 = xs[t, 1] - p[1]
+    d2 = xs[t, 2] - p[2]
+    return d0 * d0 + d1 * d1 + d2 * d2
+
+
+@njit(cache=True, inline="always")
+def _axis_range(p, r, lo, inv_cell, n):  # pragma: no cover - compiled
+    """First and last cell index along one axis overlapping ``[p - r, p + r]`` (clamped)."""
+    a = (p - r - lo) * inv_cell
+    b = (p + r - lo) * inv_cell
+    # clamp in floating point first: a far-away point must not overflow the integer cast
+    a = min(max(a, 0.0), n - 1.0)
+    b = min(max(b, 0.0), n - 1.0)
+    return int(a), int(b)
+
+
+@njit(cache=True, inline="always")
+def _scan(q, p, r, lo, inv_cell, shape, start, order, xs, nodes3, required, out, pos):  # pragma: no cover
+    """Count (``out`` empty) or write at ``out[pos:]`` the neighbours of point ``q``; returns the count."""
+    r2 = r * r
+    write = out.shape[0] > 0
+    a0, b0 = _axis_range(p[0], r, lo[0], inv_cell, shape[0])
+    a1, b1 = _axis_range(p[1], r, lo[1], inv_cell, shape[1])
+    a2, b2 = _axis_range(p[2], r, lo[2], inv_cell, shape[2])
+    cnt = 0
+    for i2 in range(a2, b2 + 1):
+        for i1 in range(a1, b1 + 1):
+            row = (i2 * shape[1] + i1) * shape[0]
+            for t in range(start[row + a0], start[row + b0 + 1]):
+                if _dist2(p, xs, t) < r2:
+                    if write:
+                        out[pos + cnt] = order[t]
+                    cnt += 1
+    # Required nodes not found by the scan (outside the radius), each once.
+    for j in range(required.shape[1]):
+        v = required[q, j]
+        if v < 0 or _dist2(p, nodes3, v) < r2:
+            continue
+        dup = False
+        for jj in range(j):
+            if required[q, jj] == v:
+                dup = True
+                break
+        if dup:
+            continue
+        if write:
+            out[pos + cnt] = v
+        cnt += 1
+    return cnt
+
+
+@njit(cache=True, parallel=True)
+def cell_neighbours(points3, radius, lo, inv_cell, shape, start, order, xs, nodes3,
+                    required):  # pragma: no cover - compiled
+    """CSR neighbour lists of ``points3`` (m, 3) with radii ``radius`` (m,), metres.
+
+    ``required`` (m, r) int64 node indices always kept (-1 = none; r may be 0).
+    Returns ``(offsets (m+1,), indices (nnz,))``, int64.
+    """
+    m = points3.shape[0]
+    counts = np.empty(m, dtype=np.int64)
+    none = np.empty(0, dtype=np.int64)
+    for q in prange(m):
+        counts[q] = _scan(q, points3[q], radius[q], lo, inv_cell, shape, start, order, xs, nodes3,
+                          required, none, 0)
+    offsets = np.empty(m + 1, dtype=np.int64)
+    offsets[0] = 0
+    for q in range(m):
+        offsets[q + 1] = offsets[q] + counts[q]
+    indices = np.empty(offsets[m], dtype=np.int64)
+    for q in prange(m):
+        _scan(q, points3[q], radius[q], lo, inv_cell, shape, start, order, xs, nodes3, required, indices,
+              offsets[q])
+    return offsets, indices
+
+
+@njit(cache=True)
+def merge_required(offsets, indices, required):  # pragma: no cover - compiled
+    """Append the ``required`` nodes of each point missing from its neighbour list (KD-tree path).
+
+    offsets: (m+1,), indices: (nnz,), required: (m, r) int64 (-1 = none).
+    Returns new (offsets, indices).
+    """
+    m = offsets.shape[0] - 1
+    nreq = required.shape[1]
+    extra = np.zeros(m, dtype=np.int64)
+    for q in range(m):
+        for j in range(nreq):
+            v = required[q, j]
+            if v < 0:
+                continue
+            found = False
+            for t in range(offsets[q], offsets[q + 1]):
+                if indices[t] == v:
+                    found = True
+                    break
+            for jj in range(j):  # a repeated required node is added once
+                if required[q, jj] == v:
+                    found = True
+                    break
+            if not found:
+                extra[q] += 1
+    new_off = np.empty(m + 1, dtype=np.int64)
+    new_off[0] = 0
+    for q in range(m):
+        new_off[q + 1] = new_off[q] + offsets[q + 1] - offsets[q] + extra[q]
+    new_idx = np.empty(new_off[m], dtype=np.int64)
+    for q in range(m):
+        pos = new_off[q]
+        for t in range(offsets[q], offsets[q + 1]):
+            new_idx[pos] = indices[t]
+            pos += 1
+        for j in range(nreq):
+            v = required[q, j]
+            if v < 0:
+                continue
+            found = False
+            for t in range(offsets[q], offsets[q + 1]):
+                if indices[t] == v:
+                    found = True
+                    break
+            for jj in range(j):  # a repeated required node is added once
+                if required[q, jj] == v:
+                    found = True
+                    break
+            if not found:
+                new_idx[pos] = v
+                pos += 1
+    return new_off, new_idx
