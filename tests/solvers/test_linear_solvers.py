@@ -15,6 +15,7 @@ from lmesim.solvers.constraints import Constraints, TiedGroup
 from lmesim.solvers.elastic import ElasticProblem, RigidPlaten, rigid_modes
 from lmesim.solvers.linear import (
     AUTO_AMG_MIN_UNKNOWNS,
+    AUTO_AMG_MIN_UNKNOWNS_REUSED,
     AMGSolver,
     DirectSolver,
     checked_solve,
@@ -127,6 +128,8 @@ def test_automatic_choice_by_size_and_definiteness():
     assert make_solver("auto", AUTO_AMG_MIN_UNKNOWNS - 1).name == "superlu"
     assert make_solver("auto", AUTO_AMG_MIN_UNKNOWNS).name == "amg"
     assert make_solver("auto", 10 * AUTO_AMG_MIN_UNKNOWNS, definite=False).name == "superlu"
+    assert make_solver("auto", AUTO_AMG_MIN_UNKNOWNS_REUSED - 1, reused=True).name == "superlu"
+    assert make_solver("auto", AUTO_AMG_MIN_UNKNOWNS_REUSED, reused=True).name == "amg"
     assert make_solver("direct", 10 * AUTO_AMG_MIN_UNKNOWNS).name == "superlu"
     assert make_solver("amg", 10).name == "amg"
     assert make_solver("amg", 10, symmetric=False).symmetric is False
@@ -140,6 +143,13 @@ def test_auto_solver_of_a_small_problem_is_direct():
     problem = _thermal("auto")
     problem.steady()
     assert problem.steady_system().solver.name == "superlu"
+
+
+def test_auto_keeps_the_direct_solver_longer_for_the_reused_step_matrix(monkeypatch):
+    monkeypatch.setattr(linear, "AUTO_AMG_MIN_UNKNOWNS", 1)
+    problem = _thermal("auto")
+    assert problem.steady_system().solver.name == "amg"
+    assert problem.transient_system(10.0).solver.name == "superlu"
 
 
 def test_constrained_system_passes_group_means_as_near_null_space():
@@ -176,7 +186,7 @@ def test_graded_grid_keeps_a_bounded_cache_with_unchanged_results():
     for size in (2, 1000):
         problem = _thermal("direct", max_factorizations=size)
         counter = _Counting()
-        problem._solver = lambda n, c=counter: c  # noqa: SLF001 -- count what the cache builds
+        problem._solver = lambda n, c=counter, **kw: c  # noqa: SLF001 -- count what the cache builds
         initial = np.full(problem.bb.disc.n_nodes, 293.15)
         results[size] = []
         for _, temp in problem.transient(initial, times):

@@ -97,6 +97,11 @@ AMG_MAX_COARSE = 500
 #: the measured crossover of setup + one solve (docs/performance.md, "Linear solvers").
 AUTO_AMG_MIN_UNKNOWNS = 10_000
 
+#: The same for a matrix solved many times (the step matrix of a transient): a SuperLU solve
+#: costs 3-20x less than an AMG-CG one at 1.7e4 unknowns, so direct stays cheaper until its
+#: fill (3 GB at 1.7e5 unknowns, one factorisation per cached step size) is the limit.
+AUTO_AMG_MIN_UNKNOWNS_REUSED = 100_000
+
 LINEAR_SOLVERS = ("auto", "direct", "amg")
 
 
@@ -197,7 +202,7 @@ class AMGSolver:
 
 
 def make_solver(name: str = "auto", n_unknowns: int = 0, symmetric: bool = True, definite: bool = True,
-                tol: float = AMG_TOL) -> LinearSolver:
+                tol: float = AMG_TOL, reused: bool = False) -> LinearSolver:
     """The linear solver called ``name`` for a system of ``n_unknowns`` unknowns.
 
     Parameters
@@ -209,11 +214,14 @@ def make_solver(name: str = "auto", n_unknowns: int = 0, symmetric: bool = True,
     definite : the matrix is positive definite; an indefinite one (a coupled u-T
         tangent, a saddle point) always gets the direct solver from "auto"
     tol : the AMG relative residual (``[solver] amg_tol``)
+    reused : the matrix is solved for many right-hand sides (time steps): "auto" keeps the
+        direct solver up to :data:`AUTO_AMG_MIN_UNKNOWNS_REUSED` unknowns
     """
     if name not in LINEAR_SOLVERS:
         raise ValueError(f"unknown linear solver {name!r}: use one of {', '.join(LINEAR_SOLVERS)}")
     if name == "auto":
-        name = "amg" if definite and n_unknowns >= AUTO_AMG_MIN_UNKNOWNS else "direct"
+        threshold = AUTO_AMG_MIN_UNKNOWNS_REUSED if reused else AUTO_AMG_MIN_UNKNOWNS
+        name = "amg" if definite and n_unknowns >= threshold else "direct"
     if name == "direct":
         return DirectSolver()
     return AMGSolver(symmetric=symmetric and definite, tol=tol)

@@ -142,10 +142,10 @@ class ThermalProblem:
         return {"the temperature level (a uniform temperature: no temperature condition, no convection)":
                 np.ones(self.bb.disc.n_nodes)}
 
-    def _solver(self, n_unknowns: int) -> LinearSolver:
+    def _solver(self, n_unknowns: int, reused: bool = False) -> LinearSolver:
         # the test-side correction (Petrov-Galerkin) makes K non-symmetric; K + H and M are SPD otherwise
         return make_solver(self.linear_solver, n_unknowns, symmetric=self.bb.correction is not True,
-                           tol=self.amg_tol)
+                           tol=self.amg_tol, reused=reused)
 
     def steady_system(self) -> ConstrainedSystem:
         if "steady" not in self._systems:
@@ -163,7 +163,8 @@ class ThermalProblem:
             while len(self._transient) >= self.max_factorizations:
                 self._transient.popitem(last=False)  # dropped before the new one is built: peak memory
             self._transient[key] = ConstrainedSystem(self.m / dt + self.k + self.h, self.constraints,
-                                                     "transient conduction", solver=self._solver)
+                                                     "transient conduction",
+                                                     solver=lambda n: self._solver(n, reused=True))
         return self._transient[key]
 
     def steady(self, t: float = 0.0) -> np.ndarray:
