@@ -513,6 +513,24 @@ add("reference_affine_in_thermal", TRANSIENT + '\n[reference]\nsolution = "affin
     "map")
 add("reference_map_wrong_shape", ELASTIC + '\n[reference]\nsolution = "affine"\nmap = [[1.0]]\n', "map")
 
+# -- [checkpoint] (restartable analyses only) --------------------------------------------------------
+add("checkpoint_every_steps_negative", TRANSIENT + "\n[checkpoint]\nevery_steps = -5\n", "every_steps", "-5")
+add("checkpoint_every_steps_float", TRANSIENT + "\n[checkpoint]\nevery_steps = 2.5\n", "every_steps")
+add("checkpoint_every_steps_string", TRANSIENT + '\n[checkpoint]\nevery_steps = "50"\n', "every_steps")
+add("checkpoint_every_steps_huge_int", TRANSIENT + "\n[checkpoint]\nevery_steps = " + "9" * 30 + "\n",
+    "every_steps")
+add("checkpoint_every_wall_s_nan", TRANSIENT + "\n[checkpoint]\nevery_wall_s = nan\n", "every_wall_s", "finite")
+add("checkpoint_every_wall_s_inf", TRANSIENT + "\n[checkpoint]\nevery_wall_s = inf\n", "every_wall_s", "finite")
+add("checkpoint_every_wall_s_negative", TRANSIENT + "\n[checkpoint]\nevery_wall_s = -1.0\n", "every_wall_s")
+add("checkpoint_every_wall_s_bool", TRANSIENT + "\n[checkpoint]\nevery_wall_s = true\n", "every_wall_s")
+add("checkpoint_keep_zero", TRANSIENT + "\n[checkpoint]\nkeep = 0\n", "keep")
+add("checkpoint_keep_too_many", TRANSIENT + "\n[checkpoint]\nkeep = 11\n", "keep")
+add("checkpoint_unknown_key", TRANSIENT + "\n[checkpoint]\nevery_step = 10\n", "every_step", "every_steps")
+add("checkpoint_not_a_table", TRANSIENT.replace("[case]", "checkpoint = 10\n[case]"), "checkpoint")
+add("checkpoint_in_steady_case", STEADY + "\n[checkpoint]\nevery_steps = 10\n", "[checkpoint]",
+    "thermal_steady")
+add("checkpoint_in_elastic_case", ELASTIC + "\n[checkpoint]\nevery_steps = 10\n", "[checkpoint]",
+    "elastic_static")
 
 NAMES = sorted(ENTRIES)
 

@@ -13,6 +13,25 @@ An analysis is one module with one :class:`Analysis` subclass. It declares
   progress and stops cleanly between steps;
 * its outputs: history columns and rows, field frames, metrics and plot requests.
 
+An analysis that can be restarted (``lmesim run --restart``) sets ``supports_restart``,
+declares the ``[checkpoint]`` section (:data:`lmesim.analyses.checkpointkeys.CHECKPOINT`)
+and implements two hooks:
+
+* :meth:`Analysis.checkpoint_state` ``(step) -> {name: array | float | int | str}``:
+  everything needed to continue after ``step`` (the last step yielded; the generator is
+  suspended at that ``yield``): unknowns, velocities, material-point state fields, step
+  size, step counter, accumulators of the metrics. Names are plain (no ``/``, not starting
+  with ``__``); arrays are stored exactly (``.npz``), scalars in JSON (floats round-trip).
+* :meth:`Analysis.restore` ``(state) -> Step``: called on a freshly *prepared* analysis
+  with that dict read back; it rebuilds the state and returns the step to continue from
+  (the same index and time as the one checkpointed). The runner then calls
+  ``steps(start=that_step)``, which must yield the steps *after* ``start`` (not ``start``
+  itself, whose history row and frame are already written), exactly as an uninterrupted
+  run would have yielded them.
+
+The runner decides when to write (between steps; see :mod:`lmesim.app.runner`), and
+the file format, the case hash and the refusals live in :mod:`lmesim.io.checkpoint`.
+
 The runner (:mod:`lmesim.app.runner`) knows nothing else about an analysis.
 """
 
@@ -21,6 +40,8 @@ from __future__ import annotations
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any, ClassVar
+
+import numpy as np
 
 from lmesim.core.case import Case
 from lmesim.core.outputs import FieldFrame, PlotRequest
@@ -36,6 +57,10 @@ class Step:
     state: Any
 
 
+#: A value of a checkpoint's state: arrays are stored in the .npz, scalars in its JSON metadata.
+CheckpointValue = np.ndarray | float | int | str
+
+
 class Analysis:
     """Base class of the analyses; see the module docstring for the contract.
 
@@ -48,6 +73,8 @@ class Analysis:
     material_keys : the ``[material]`` keys it uses (others given in a file are refused)
     bc_types : {type: {key: Key}} accepted ``[[bc]]`` types (empty: no [[bc]])
     arrays : accepted arrays of tables besides ``bc`` (``probe``, ``variant``)
+    supports_restart : whether it implements :meth:`checkpoint_state` and :meth:`restore`
+        (and declares ``[checkpoint]``); ``--restart`` on any other analysis is refused
     """
 
     name: ClassVar[str] = ""
@@ -57,6 +84,7 @@ class Analysis:
     material_keys: ClassVar[tuple[str, ...]] = ()
     bc_types: ClassVar[dict[str, dict[str, Key]]] = {}
     arrays: ClassVar[dict[str, dict[str, Key]]] = {}
+    supports_restart: ClassVar[bool] = False
 
     def __init__(self, case: Case):
         self.case = case
@@ -80,12 +108,28 @@ class Analysis:
         """Number of steps after the initial state (for the progress bar)."""
         return 0
 
-    def steps(self) -> Iterator[Step]:
+    def steps(self, start: Step | None = None) -> Iterator[Step]:
         """The computation: yields the initial state (index 0), then each step.
+
+        start : None for a new run; on a restart, the step returned by :meth:`restore`:
+            then only the steps after it are yielded. The runner passes it only to an
+            analysis with ``supports_restart``, so others may keep ``steps(self)``.
 
         Raises SolverError when a step fails; the steps yielded so far are kept.
         """
         raise NotImplementedError
+
+    def checkpoint_state(self, step: Step) -> dict[str, CheckpointValue]:
+        """Everything needed to continue after ``step``, the last step yielded (restartable analyses)."""
+        raise NotImplementedError(f"the {self.name} analysis does not write checkpoints")
+
+    def restore(self, state: dict[str, CheckpointValue]) -> Step:
+        """Rebuild the state of :meth:`checkpoint_state` on a prepared analysis; returns the step to resume from.
+
+        Raise :class:`~lmesim.core.errors.InputError` when ``state`` does not fit this
+        analysis (a missing entry, an array of the wrong shape).
+        """
+        raise NotImplementedError(f"the {self.name} analysis cannot restart")
 
     # -- outputs -------------------------------------------------------------------------
     def history_columns(self) -> list[str]:

@@ -15,13 +15,14 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from lmesim.analyses.base import Step, register
+from lmesim.analyses.base import CheckpointValue, Step, register
+from lmesim.analyses.checkpointkeys import CHECKPOINT
 from lmesim.analyses.common import BASIS, GEOMETRY, PROBE, REGION, MeshAnalysis
 from lmesim.analyses.material_keys import ALWAYS, fill_from_preset, require
 from lmesim.analyses.solver_keys import SOLVER, solver_options
 from lmesim.analyses.timekeys import MAX_STEPS, check_time
 from lmesim.core.case import time_value
-from lmesim.core.errors import SolverError
+from lmesim.core.errors import InputError, SolverError
 from lmesim.core.outputs import FieldFrame, PlotRequest
 from lmesim.core.schema import REQUIRED, Key, at_least, non_negative, one_of, positive
 from lmesim.physics.analytic import slab_step_temperature
@@ -226,8 +227,9 @@ class ThermalTransient(_Thermal):
     name = "thermal_transient"
     description = "transient linear heat conduction (backward Euler)"
     sections: ClassVar = {"geometry": GEOMETRY, "basis": BASIS, "reference": REFERENCE, "initial": INITIAL,
-                          "time": TIME, "solver": SOLVER}
+                          "time": TIME, "solver": SOLVER, "checkpoint": CHECKPOINT}
     required_sections = ("geometry", "time")
+    supports_restart = True
     material_keys: ClassVar = (*ALWAYS, "density_kg_m3", "conductivity_W_mK", "heat_capacity_J_kgK")
 
     range_advice = ("boundary fluxes or temperatures too strong for the body, or time steps so small that "
@@ -242,13 +244,39 @@ class ThermalTransient(_Thermal):
     def total_steps(self) -> int:
         return self._n_steps
 
-    def steps(self) -> Iterator[Step]:
+    def _times(self) -> np.ndarray:
         tcfg = self.case["time"]
         times = time_grid(tcfg["end_s"], tcfg["dt_s"], tcfg["dt_initial_s"], tcfg["growth"])
         self._n_steps = len(times) - 1
-        initial = np.full(self.disc.n_nodes, self.case["initial"]["temperature_K"])
-        initial[self.problem.fixed] = self.problem.fixed_values(0.0)
-        yield Step(0, 0.0, initial)
-        for index, (t, temp) in enumerate(self.problem.transient(initial, times), start=1):
+        return times
+
+    def steps(self, start: Step | None = None) -> Iterator[Step]:
+        times = self._times()
+        if start is None:
+            first = np.full(self.disc.n_nodes, self.case["initial"]["temperature_K"])
+            first[self.problem.fixed] = self.problem.fixed_values(0.0)
+            yield Step(0, 0.0, first)
+            begin = 0
+        else:  # a restart: backward Euler needs only the last field; the grid is the same
+            first, begin = start.state, start.index
+        for index, (t, temp) in enumerate(self.problem.transient(first, times[begin:]), start=begin + 1):
             self.check_physical(temp, f"step {index} (t = {t:.6g} s)")
             yield Step(index, t, temp)
+
+    # -- restart (docs/architecture.md) ---------------------------------------------------
+    def checkpoint_state(self, step: Step) -> dict[str, CheckpointValue]:
+        """The nodal temperatures (K), the step and time, and the running probe-error maximum (K)."""
+        return {"T_K": np.array(step.state, dtype=float), "step": int(step.index), "time_s": float(step.time_s),
+                "max_probe_error_K": float(self._max_err)}
+
+    def restore(self, state: dict[str, CheckpointValue]) -> Step:
+        times = self._times()
+        temp, index = state.get("T_K"), state.get("step")
+        if not isinstance(temp, np.ndarray) or temp.shape != (self.disc.n_nodes,) or not np.all(np.isfinite(temp)):
+            raise InputError(f"checkpoint of {self.case.name}: T_K is not {self.disc.n_nodes} finite nodal "
+                             "temperatures: run without --restart")
+        if not isinstance(index, int) or not 0 <= index < len(times):
+            raise InputError(f"checkpoint of {self.case.name}: step {index!r} is not a step of the time grid "
+                             f"(0 to {len(times) - 1}): run without --restart")
+        self._max_err = float(state.get("max_probe_error_K", 0.0))
+        return Step(index, float(times[index]), temp.astype(float))

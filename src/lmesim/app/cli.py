@@ -37,6 +37,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("case", help="CASE.toml or the name of a shipped example")
     run.add_argument("--out", required=True, help="run directory to write (new, empty, or an earlier run's)")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.add_argument("--restart", action="store_true",
+                     help="continue the run in --out from its newest checkpoint (same case, same lmesim version)")
     chk = sub.add_parser("check", help="validate a case file without running it")
     chk.add_argument("case")
     sub.add_parser("cases", help="list the shipped examples")
@@ -100,7 +102,7 @@ def _main(args: argparse.Namespace) -> int:
             sys.stdout.write(f"{path}: ok ({describe(case)})\n")
             return EXIT_OK
         log.debug("running %s into %s", path, args.out)
-        summary = run_case(path, args.out, progress=not args.no_progress)
+        summary = run_case(path, args.out, progress=not args.no_progress, restart=args.restart)
     except INPUT_ERRORS as exc:
         sys.stderr.write(f"lmesim: error: {exc}\n")
         return EXIT_INPUT

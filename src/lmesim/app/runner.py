@@ -7,10 +7,19 @@ step to the observers (history row, field frame, progress bar). A solver error o
 interrupt (SIGINT, SIGTERM) ends the loop between steps; the run directory then keeps
 everything computed so far and its ``summary.json`` says ``failed`` or ``interrupted``
 with the time and step. Plots and metrics are written in every case.
+
+Checkpoints (analyses with ``supports_restart``, keys in ``[checkpoint]``): after a step
+has its history row and frame, the runner writes a checkpoint when ``every_steps`` steps
+or ``every_wall_s`` seconds have passed since the last one, and once more when a signal
+stops the run between steps. ``run_case(..., restart=True)`` reads the newest checkpoint
+of the run directory (refusing one of another case or version), lets the prepared
+analysis :meth:`~lmesim.analyses.base.Analysis.restore` its state, cuts the history and
+the frames back to the checkpoint and continues with ``steps(start)``.
 """
 
 from __future__ import annotations
 
+import json
 import logging
 import math
 import signal
@@ -27,7 +36,16 @@ from lmesim.app.examples import resolve
 from lmesim.core.case import Case
 from lmesim.core.errors import InputError, RunInterrupted, SolverError
 from lmesim.io.case import build_analysis, load_case
-from lmesim.io.results import OutputError, RunDirectory, check_output_dir
+from lmesim.io.checkpoint import (
+    Checkpoint,
+    CheckpointError,
+    CheckpointWriter,
+    case_file_sha256,
+    case_hash,
+    checkpoint_paths,
+    latest_checkpoint,
+)
+from lmesim.io.results import OutputError, ResumePoint, RunDirectory, check_output_dir
 
 log = logging.getLogger(__name__)
 
@@ -66,12 +84,13 @@ def interrupt_guard() -> Iterator[dict[str, Any]]:
 class _Progress:
     """A tqdm bar over the steps (simulated time in the postfix); silent when disabled."""
 
-    def __init__(self, analysis: Analysis, enabled: bool):
+    def __init__(self, analysis: Analysis, enabled: bool, initial: int = 0):
         self.bar = None
         if enabled and analysis.total_steps > 1:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=analysis.total_steps, desc=analysis.case.name, unit="step", leave=False)
+            self.bar = tqdm(total=analysis.total_steps, initial=initial, desc=analysis.case.name, unit="step",
+                            leave=False)
 
     def on_step(self, step: Step) -> None:
         if self.bar is not None and step.index > 0:
@@ -81,6 +100,47 @@ class _Progress:
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
+
+
+class _Checkpoints:
+    """When to write a checkpoint, and what goes into its metadata (one per run; None when off)."""
+
+    def __init__(self, analysis: Analysis, run: RunDirectory, resumed: Checkpoint | None):
+        cfg = analysis.case.get("checkpoint")
+        self.analysis, self.run = analysis, run
+        self.every_steps = int(cfg.get("every_steps", 0))
+        self.every_s = float(cfg.get("every_wall_s", 0.0))
+        existing = checkpoint_paths(run.root) if resumed is not None else []
+        self.writer = CheckpointWriter(run.root, int(cfg.get("keep", 2)), run.own, existing)
+        self.case_hash = case_hash(analysis.case)
+        self.case_sha = case_file_sha256(analysis.case)
+        self.wall_before = float(resumed.meta["wall_time_s"]) if resumed is not None else 0.0
+        self.last_index = resumed.step if resumed is not None else 0
+        self.last_wall = time.perf_counter()
+
+    @classmethod
+    def of(cls, analysis: Analysis, run: RunDirectory, resumed: Checkpoint | None) -> _Checkpoints | None:
+        cfg = analysis.case.get("checkpoint")
+        on = type(analysis).supports_restart and (cfg.get("every_steps", 0) or cfg.get("every_wall_s", 0.0))
+        return cls(analysis, run, resumed) if on else None
+
+    def due(self, step: Step) -> bool:
+        if step.index <= self.last_index:
+            return False
+        by_steps = self.every_steps > 0 and step.index - self.last_index >= self.every_steps
+        by_time = self.every_s > 0 and time.perf_counter() - self.last_wall >= self.every_s
+        return by_steps or by_time
+
+    def write(self, step: Step, framed: int) -> None:
+        """A checkpoint after ``step``, whose history row (and frame, when due) is written."""
+        state = self.analysis.checkpoint_state(step)
+        self.run.sync()  # the rows and frames it counts are on disk before it is
+        meta = {"analysis": self.analysis.name, "case": self.analysis.case.name, "case_hash": self.case_hash,
+                "case_file_sha256": self.case_sha, "step": step.index, "time_s": float(step.time_s),
+                "history_rows": len(self.run.rows), "frames": self.run.n_frames, "framed_step": framed,
+                "wall_time_s": round(self.wall_before + time.perf_counter() - self.run.started, 3)}
+        self.writer.write(meta, state)
+        self.last_index, self.last_wall = step.index, time.perf_counter()
 
 
 def _finite(obj: Any) -> Any:
@@ -105,18 +165,36 @@ def prepare(case: Case, build_basis: bool = True) -> Analysis:
     return analysis
 
 
-def execute(analysis: Analysis, out: str | Path, progress: bool = True) -> dict[str, Any]:
-    """Step a prepared analysis and write the run directory; returns the summary (also on failure)."""
+def execute(analysis: Analysis, out: str | Path, progress: bool = True,
+            resume: Checkpoint | None = None) -> dict[str, Any]:
+    """Step a prepared analysis and write the run directory; returns the summary (also on failure).
+
+    resume : a checkpoint of ``out`` (:func:`lmesim.io.checkpoint.latest_checkpoint`):
+        restore the analysis from it and continue the run in ``out`` instead of replacing it
+    """
     case = analysis.case
     status, message = "completed", ""
     last: Step | None = None
     framed = -1
+    start: Step | None = None
+    if resume is not None:
+        start = analysis.restore(resume.state)
+        if start.index != resume.step or start.time_s != resume.time_s:
+            raise CheckpointError(f"{resume.path}: the {analysis.name} analysis resumes at step {start.index} "
+                                  f"(t = {start.time_s:.6g} s), the checkpoint is at step {resume.step} "
+                                  f"(t = {resume.time_s:.6g} s): run without --restart")
+        last, framed = start, int(resume.meta["framed_step"])
     with interrupt_guard() as guard:
-        run = RunDirectory(out, analysis.history_columns())
-        bar = _Progress(analysis, progress)
+        run = RunDirectory(out, analysis.history_columns(),
+                           ResumePoint(resume.meta["history_rows"], resume.meta["frames"]) if resume else None)
+        checkpoints = _Checkpoints.of(analysis, run, resume)
+        if resume is not None:  # after every refusal: the run directory now continues the earlier run
+            log.info("%s: restarting from %s (step %d, t = %.6g s)", case.name, resume.path, resume.step,
+                     resume.time_s)
+        bar = _Progress(analysis, progress, start.index if start is not None else 0)
         solve_started = time.perf_counter()
         try:
-            for step in analysis.steps():
+            for step in (analysis.steps(start) if start is not None else analysis.steps()):
                 run.record(step.time_s, analysis.history_row(step))
                 last = step
                 if analysis.frame_due(step):
@@ -125,6 +203,9 @@ def execute(analysis: Analysis, out: str | Path, progress: bool = True) -> dict[
                         run.write_frame(frame)
                         framed = step.index
                 bar.on_step(step)
+                if checkpoints is not None and (checkpoints.due(step) or (
+                        guard["signal"] is not None and step.index > checkpoints.last_index)):
+                    checkpoints.write(step, framed)  # on a signal too: a restart loses nothing
                 if guard["signal"] is not None:
                     raise RunInterrupted(f"stopped by {guard['signal']}")
         except SolverError as exc:
@@ -174,7 +255,10 @@ def execute(analysis: Analysis, out: str | Path, progress: bool = True) -> dict[
                    "end_time_s": last.time_s if (last is not None and status == "completed") else None,
                    "last_time_s": last.time_s if last is not None else None,
                    "solve_time_s": round(solve_s, 3), "frames": run.n_frames,
-                   "metrics": metrics, "warnings": analysis.warnings, "message": message}
+                   "metrics": metrics, "warnings": analysis.warnings, "message": message,
+                   "restarted_from": None if resume is None else {
+                       "step": resume.step, "time_s": resume.time_s, "checkpoint": resume.path.name,
+                       "wall_time_s": resume.meta["wall_time_s"]}}
         return run.finish(status, _finite(summary))
 
 
@@ -191,8 +275,13 @@ def _plots(analysis: Analysis, run: RunDirectory, last: Step | None) -> None:
 
 
 def run_case(path: str | Path, out: str | Path, overrides: dict | None = None,
-             progress: bool = True) -> dict[str, Any]:
+             progress: bool = True, restart: bool = False) -> dict[str, Any]:
     """Validate, prepare and run a case file or a shipped example by name (the API behind ``lmesim run``).
+
+    restart : continue the run in ``out`` from its newest checkpoint (``--restart``);
+        refused (InputError, nothing changed) for an analysis that cannot restart, a
+        directory without a checkpoint, a completed run, or a checkpoint of another
+        case or lmesim version
 
     Raises an InputError (nothing written) on bad input, including an unusable ``out``;
     returns the summary otherwise, whose ``status`` is ``completed``, ``failed`` or
@@ -202,8 +291,29 @@ def run_case(path: str | Path, out: str | Path, overrides: dict | None = None,
         raise OutputError(f"--out {out!r}: name the run directory with a path")
     check_output_dir(out)
     case = load_case(resolve(path), overrides)
+    if not restart:
+        return execute(prepare(case), out, progress)
+    if not build_analysis(case).supports_restart:
+        raise InputError(f"{case.src}: the {case.analysis} analysis cannot be restarted from a checkpoint: "
+                         "run it without --restart")
+    _check_restartable(Path(out))
     analysis = prepare(case)
-    return execute(analysis, out, progress)
+    checkpoint = latest_checkpoint(out, analysis.case, analysis.name)  # after prepare: the hash the run wrote
+    return execute(analysis, out, progress, resume=checkpoint)
+
+
+def _check_restartable(out: Path) -> None:
+    """Cheap refusals before the case is prepared: no run directory, no checkpoint, a completed run."""
+    if not checkpoint_paths(out):
+        raise CheckpointError(f"no checkpoint in {out}: run without --restart")
+    summary = out / "summary.json"
+    try:
+        status = json.loads(summary.read_text()).get("status") if summary.is_file() else None
+    except (OSError, ValueError, AttributeError):
+        status = None  # an unreadable summary is replaced by the restarted run's
+    if status == "completed":
+        raise CheckpointError(f"{out}: the run there completed, nothing to restart (run without --restart to "
+                              "run it again)")
 
 
 def check_case(path: str | Path, overrides: dict | None = None) -> Case:

@@ -11,6 +11,11 @@ user's files:
   that is a file, is refused (:class:`OutputError`, an input error: exit code 2);
 * ``summary.json`` is written last and atomically, and is the first file removed when a
   directory is reused, so a directory without it is visibly incomplete.
+
+On a restart (``RunDirectory(..., resume=ResumePoint(rows, frames))``) the earlier run's
+files stay: ``history.csv`` is cut back to the checkpoint's rows, the frames written after
+it are removed (only those the manifest lists) and the ``.pvd`` series are rewritten
+without them; the manifest is appended to.
 """
 
 from __future__ import annotations
@@ -18,7 +23,11 @@ from __future__ import annotations
 import csv
 import json
 import logging
+import os
+import re
 import time
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 from xml.sax.saxutils import quoteattr
@@ -76,6 +85,17 @@ def _owned_files(root: Path) -> list[Path]:
     return listed
 
 
+_FRAME = re.compile(r"^(nodes|points)_(\d{5})\.vtu$")
+
+
+@dataclass(frozen=True)
+class ResumePoint:
+    """Where a restarted run continues: history rows (after the header) and field frames kept."""
+
+    rows: int
+    frames: int
+
+
 class RunDirectory:
     """Writer of one run's outputs.
 
@@ -83,40 +103,126 @@ class RunDirectory:
     ----------
     root : the output directory (checked with :func:`check_output_dir`, then created)
     columns : history.csv column names after ``time_s``
+    resume : continue an earlier run in ``root`` from this point (a restart) instead of
+        replacing it; OutputError when its history or frames do not reach that point
     """
 
-    def __init__(self, root: str | Path, columns: list[str]):
+    def __init__(self, root: str | Path, columns: list[str], resume: ResumePoint | None = None):
         try:
-            self._open(root, columns)
+            self._open(root, columns, resume)
         except OSError as exc:
             raise OutputError(f"--out {root}: cannot write the run directory there "
                               f"({exc.strerror or exc}{': ' + str(exc.filename) if exc.filename else ''})") from None
 
-    def _open(self, root: str | Path, columns: list[str]) -> None:
+    def _open(self, root: str | Path, columns: list[str], resume: ResumePoint | None) -> None:
         self.root = check_output_dir(root)
-        self.root.mkdir(parents=True, exist_ok=True)
-        if (self.root / MANIFEST).is_file():
-            (self.root / "summary.json").unlink(missing_ok=True)
-            for path in _owned_files(self.root):
-                if path.is_file():
-                    path.unlink()
-        self._written: list[str] = []
-        self._manifest = open(self.root / MANIFEST, "w")  # noqa: SIM115
-        self._manifest.write("# files written by lmesim; reusing this directory removes them\n")
-        self._manifest.flush()
+        self.columns = ["time_s", *columns]
         self.fields = self.root / "fields"
         self.plots = self.root / "plots"
+        self._frames: dict[str, list[tuple[float, str]]] = {"nodes": [], "points": []}
+        self.rows: list[list[float]] = []
+        if resume is not None:
+            self._resume(resume)
+        else:
+            self.root.mkdir(parents=True, exist_ok=True)
+            if (self.root / MANIFEST).is_file():
+                (self.root / "summary.json").unlink(missing_ok=True)
+                for path in _owned_files(self.root):
+                    if path.is_file():
+                        path.unlink()
+            self._written: list[str] = []
+            self._manifest = open(self.root / MANIFEST, "w")  # noqa: SIM115
+            self._manifest.write("# files written by lmesim; reusing this directory removes them\n")
+            self._manifest.flush()
         self.fields.mkdir(exist_ok=True)
         self.plots.mkdir(exist_ok=True)
-        self.columns = ["time_s", *columns]
         self._own("history.csv")
-        self._history = open(self.root / "history.csv", "w", newline="")  # noqa: SIM115
-        self._csv = csv.writer(self._history)
-        self._csv.writerow(self.columns)
+        if resume is None:
+            self._history = open(self.root / "history.csv", "w", newline="")  # noqa: SIM115
+            self._csv = csv.writer(self._history)
+            self._csv.writerow(self.columns)
+        else:
+            self._history = open(self.root / "history.csv", "a", newline="")  # noqa: SIM115
+            self._csv = csv.writer(self._history)
         self._history.flush()
-        self.rows: list[list[float]] = []
-        self._frames: dict[str, list[tuple[float, str]]] = {"nodes": [], "points": []}
         self.started = time.perf_counter()
+        self._last_flush = time.perf_counter()
+
+    # -- restart -------------------------------------------------------------------------
+    def _resume(self, at: ResumePoint) -> None:
+        """Take over an earlier run's directory: cut its history and frames back to ``at``."""
+        if not (self.root / MANIFEST).is_file():
+            raise OutputError(f"--out {self.root}: not an lmesim run directory (no {MANIFEST}): run without --restart")
+        self._written = [line.strip() for line in (self.root / MANIFEST).read_text(errors="replace").splitlines()
+                         if line.strip() and not line.startswith("#")]
+        history = self.root / "history.csv"
+        try:
+            lines = history.read_text().splitlines()
+        except FileNotFoundError:
+            raise OutputError(f"{history}: missing, cannot restart (run without --restart)") from None
+        header = next(csv.reader(lines[:1]), [])
+        if header != self.columns:
+            raise OutputError(f"{history}: columns {','.join(header)!r} are not those of this case "
+                              f"({','.join(self.columns)!r}): run without --restart")
+        if len(lines) - 1 < at.rows:
+            raise OutputError(f"{history}: {len(lines) - 1} rows, fewer than the {at.rows} of the checkpoint: "
+                              "run without --restart")
+        try:
+            self.rows = [[float(v) for v in row] for row in csv.reader(lines[1:at.rows + 1])]
+        except ValueError as exc:
+            raise OutputError(f"{history}: a row before the checkpoint is not numbers ({exc}): "
+                              "run without --restart") from None
+        if any(len(row) != len(self.columns) for row in self.rows):
+            raise OutputError(f"{history}: a row before the checkpoint has the wrong number of values: "
+                              "run without --restart")
+        frames = self._kept_frames(at.frames)
+        # nothing is changed before every check above has passed
+        (self.root / "summary.json").unlink(missing_ok=True)
+        tmp = self.root / "history.csv.tmp"
+        tmp.write_text("\n".join(lines[:at.rows + 1]) + "\n")
+        tmp.replace(history)
+        owned = {p.name for p in _owned_files(self.root) if p.parent == self.fields.resolve()}
+        for path in self.fields.glob("*.vtu") if self.fields.is_dir() else []:
+            m = _FRAME.match(path.name)
+            if m and int(m.group(2)) >= at.frames and path.name in owned:
+                path.unlink()
+        self._frames = frames
+        for series, kept in frames.items():
+            pvd = self.fields / f"{series}.pvd"
+            if kept:
+                _write_pvd(pvd, kept)
+            elif pvd.is_file() and pvd.name in owned:
+                pvd.unlink()
+        self._manifest = open(self.root / MANIFEST, "a")  # noqa: SIM115
+
+    def _kept_frames(self, frames: int) -> dict[str, list[tuple[float, str]]]:
+        """The .pvd entries of the first ``frames`` frames (OutputError when the series holds fewer)."""
+        out: dict[str, list[tuple[float, str]]] = {}
+        for series in ("nodes", "points"):
+            pvd = self.fields / f"{series}.pvd"
+            entries = _read_pvd(pvd) if pvd.is_file() else []
+            kept = [(t, name) for t, name in entries if (m := _FRAME.match(name)) and int(m.group(2)) < frames]
+            out[series] = kept
+        if len(out["points"]) != frames:
+            raise OutputError(f"{self.fields / 'points.pvd'}: {len(out['points'])} frames before the checkpoint, "
+                              f"it counts {frames}: run without --restart")
+        return out
+
+    def own(self, rel: str) -> None:
+        """Record a file (path relative to the run directory) in the manifest before writing it."""
+        self._own(rel)
+
+    def sync(self) -> None:
+        """Flush history.csv and force it and the .pvd series to disk (before a checkpoint counts them)."""
+        self._history.flush()
+        os.fsync(self._history.fileno())
+        for series, frames in self._frames.items():
+            if frames:
+                fd = os.open(self.fields / f"{series}.pvd", os.O_RDONLY)
+                try:
+                    os.fsync(fd)
+                finally:
+                    os.close(fd)
         self._last_flush = time.perf_counter()
 
     def _own(self, rel: str) -> None:
@@ -201,6 +307,15 @@ def _vtk_arrays(data: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
             arr = arr.reshape(arr.shape[0], -1)
         out[name] = arr
     return out
+
+
+def _read_pvd(path: Path) -> list[tuple[float, str]]:
+    """(time, file) of each DataSet of a .pvd series (OutputError when it is not one)."""
+    try:
+        root = ET.parse(path).getroot()
+        return [(float(d.attrib["timestep"]), d.attrib["file"]) for d in root.iter("DataSet")]
+    except (ET.ParseError, KeyError, ValueError) as exc:
+        raise OutputError(f"{path}: not a readable .pvd series ({exc}): run without --restart") from None
 
 
 def _write_pvd(path: Path, frames: list[tuple[float, str]]) -> None:
