@@ -3,7 +3,9 @@
 Run: ``.venv/bin/python benchmarks/bench_assembly.py [--max-points 1000000] [--threads 1 2] [--solve]``.
 For each size the basis is built once; then, for each thread count (``numba.set_num_threads``),
 the best of ``--repeat`` runs of the thermal and elastic pattern construction and assembly
-(after a warm-up call, so JIT compilation and cache loading are not timed). ``memory`` is
+(after a warm-up call, so JIT compilation and cache loading are not timed), with the best
+process CPU time of the assembly (all threads; on a shared machine it shows the work when
+the wall time is inflated by other processes). ``memory`` is
 what the pattern object holds in numpy arrays (its CSR arrays included), in MB. The
 solve (scipy SuperLU of the Dirichlet-reduced system) is optional and run once.
 """
@@ -28,13 +30,15 @@ from lmesim.solvers.system import DirichletSystem
 log = logging.getLogger("bench_assembly")
 
 
-def _best(fn, repeat: int) -> tuple[float, object]:
-    best, out = float("inf"), None
+def _best(fn, repeat: int) -> tuple[float, float, object]:
+    """Best wall time, best process CPU time (all threads) and the result of ``repeat`` calls."""
+    best, cpu, out = float("inf"), float("inf"), None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         out = fn()
         best = min(best, time.perf_counter() - t0)
-    return best, out
+        cpu = min(cpu, time.process_time() - c0)
+    return best, cpu, out
 
 
 def _memory_mb(pattern: SparsityPattern) -> float:
@@ -46,12 +50,12 @@ def bench(bb: BodyBasis, threads: int, repeat: int, solve: bool) -> dict:
     disc = bb.disc
     k_th = np.full(disc.points.count, 46.0)
     SparsityPattern(bb.sf, 1)  # warm: JIT / cache loading
-    t_p1, p1 = _best(lambda: SparsityPattern(bb.sf, 1), repeat)
+    t_p1, _, p1 = _best(lambda: SparsityPattern(bb.sf, 1), repeat)
     conductivity_matrix(bb, p1, k_th)
-    t_a1, k = _best(lambda: conductivity_matrix(bb, p1, k_th), repeat)
-    t_p2, p2 = _best(lambda: SparsityPattern(bb.sf, 2), repeat)
+    t_a1, c_a1, k = _best(lambda: conductivity_matrix(bb, p1, k_th), repeat)
+    t_p2, _, p2 = _best(lambda: SparsityPattern(bb.sf, 2), repeat)
     stiffness_matrix(bb, p2, 200e9, 0.3)
-    t_a2, ke = _best(lambda: stiffness_matrix(bb, p2, 200e9, 0.3), repeat)
+    t_a2, c_a2, ke = _best(lambda: stiffness_matrix(bb, p2, 200e9, 0.3), repeat)
     s1 = s2 = float("nan")
     if solve:
         fixed = disc.nodes[:, 0] < 1e-12
@@ -63,8 +67,8 @@ def bench(bb: BodyBasis, threads: int, repeat: int, solve: bool) -> dict:
             t0 = time.perf_counter()
             DirichletSystem(ke, fixed2).solve(np.ones(2 * disc.n_nodes), np.zeros(fixed2.sum()))
             s2 = time.perf_counter() - t0
-    return dict(pattern1=t_p1, assemble1=t_a1, nnz1=p1.nnz, mem1=_memory_mb(p1), solve1=s1,
-                pattern2=t_p2, assemble2=t_a2, nnz2=p2.nnz, mem2=_memory_mb(p2), solve2=s2)
+    return dict(pattern1=t_p1, assemble1=t_a1, cpu1=c_a1, nnz1=p1.nnz, mem1=_memory_mb(p1), solve1=s1,
+                pattern2=t_p2, assemble2=t_a2, cpu2=c_a2, nnz2=p2.nnz, mem2=_memory_mb(p2), solve2=s2)
 
 
 def main() -> None:
@@ -78,8 +82,8 @@ def main() -> None:
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     log.info("# %s %s, %d cpus, Python %s, numba %s", platform.machine(), platform.processor(), os.cpu_count(),
              platform.python_version(), numba.__version__)
-    log.info("| material points | nodes | neighbours | threads | basis [s] | thermal: pattern / assembly [s] "
-             "(nnz, MB) | elastic: pattern / assembly [s] (nnz, MB) | solve thermal / elastic [s] |")
+    log.info("| material points | nodes | neighbours | threads | basis [s] | thermal: pattern / assembly "
+             "(CPU) [s] (nnz, MB) | elastic: pattern / assembly (CPU) [s] (nnz, MB) | solve thermal / elastic [s] |")
     log.info("|---|---|---|---|---|---|---|---|")
     for size in args.sizes:
         if size > args.max_points:
@@ -91,10 +95,11 @@ def main() -> None:
         t_basis = time.perf_counter() - t0
         for threads in args.threads:
             r = bench(bb, threads, args.repeat, args.solve)
-            log.info("| %s | %s | %.1f | %d | %.2f | %.3f / %.3f (%s, %.0f) | %.3f / %.3f (%s, %.0f) | %.2f / %.2f |",
-                     f"{disc.points.count:,}", f"{disc.n_nodes:,}", float(bb.sf.neighbour_counts().mean()), threads,
-                     t_basis, r["pattern1"], r["assemble1"], f"{r['nnz1']:,}", r["mem1"], r["pattern2"],
-                     r["assemble2"], f"{r['nnz2']:,}", r["mem2"], r["solve1"], r["solve2"])
+            log.info("| %s | %s | %.1f | %d | %.2f | %.3f / %.3f (%.3f) (%s, %.0f) | %.3f / %.3f (%.3f) (%s, %.0f) "
+                     "| %.2f / %.2f |", f"{disc.points.count:,}", f"{disc.n_nodes:,}",
+                     float(bb.sf.neighbour_counts().mean()), threads, t_basis, r["pattern1"], r["assemble1"],
+                     r["cpu1"], f"{r['nnz1']:,}", r["mem1"], r["pattern2"], r["assemble2"], r["cpu2"],
+                     f"{r['nnz2']:,}", r["mem2"], r["solve1"], r["solve2"])
         del bb, disc
 
 

@@ -5,8 +5,9 @@ Run: ``.venv/bin/python benchmarks/bench_scatter_variants.py [--sizes 10000 1000
 Both variants assemble isotropic conduction and plane-strain elasticity with the same
 contractions, so only the way an entry's position is found differs. The positions are
 stored per node-adjacency entry ``t`` (row node ``a``, point ``p``): the rank in row ``a``
-of each of ``p``'s nodes, int32, ``sum_p k_p^2`` of them. Best of ``--repeat`` after a warm-up;
-each variant's result is checked against the library's before it is timed.
+of each of ``p``'s nodes, int32, ``sum_p k_p^2`` of them. Best of ``--repeat`` after a
+warm-up (wall, and process CPU time in parentheses); each variant's result is checked
+against the library's before it is timed.
 """
 
 import argparse
@@ -61,6 +62,11 @@ def isotropic_positions(indptr, offsets, node_ptr, node_points, node_entries, po
             p = node_points[t]
             ea = node_entries[t]
             base = pos_ptr[t] - offsets[p]
+            if q == 2:  # unrolled, as the library's kernel
+                c0, c1 = coef[p] * test_op[ea, 0], coef[p] * test_op[ea, 1]
+                for eb in range(offsets[p], offsets[p + 1]):
+                    data[start + ranks[base + eb]] += c0 * trial_op[eb, 0] + c1 * trial_op[eb, 1]
+                continue
             for eb in range(offsets[p], offsets[p + 1]):
                 s = 0.0
                 for k in range(q):
@@ -89,6 +95,18 @@ def vector_positions(indptr, offsets, node_ptr, node_points, node_entries, pos_p
                             s += test_grad[ea, k] * tangent[p, i, k, j, l]
                         C[i, j, l] = s
             base = pos_ptr[t] - offsets[p]
+            if d == 2:  # unrolled, as the library's kernel
+                s0, s1 = indptr[a * 2], indptr[a * 2 + 1]
+                c000, c001, c010, c011 = C[0, 0, 0], C[0, 0, 1], C[0, 1, 0], C[0, 1, 1]
+                c100, c101, c110, c111 = C[1, 0, 0], C[1, 0, 1], C[1, 1, 0], C[1, 1, 1]
+                for eb in range(offsets[p], offsets[p + 1]):
+                    col = 2 * ranks[base + eb]
+                    g0, g1 = trial_grad[eb, 0], trial_grad[eb, 1]
+                    data[s0 + col] += c000 * g0 + c001 * g1
+                    data[s0 + col + 1] += c010 * g0 + c011 * g1
+                    data[s1 + col] += c100 * g0 + c101 * g1
+                    data[s1 + col + 1] += c110 * g0 + c111 * g1
+                continue
             for eb in range(offsets[p], offsets[p + 1]):
                 col = d * ranks[base + eb]
                 for i in range(d):
@@ -101,14 +119,25 @@ def vector_positions(indptr, offsets, node_ptr, node_points, node_entries, pos_p
     return data
 
 
+class _Timing:
+    """Best wall and best process CPU time (s) of several calls; prints as ``wall (cpu)``."""
+
+    def __init__(self, wall: float, cpu: float):
+        self.wall, self.cpu = wall, cpu
+
+    def __format__(self, spec: str) -> str:
+        return f"{self.wall:{spec}} ({self.cpu:{spec}})"
+
+
 def _best(repeat, fn, *args):
     fn(*args)
-    best = float("inf")
+    wall = cpu = float("inf")
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         out = fn(*args)
-        best = min(best, time.perf_counter() - t0)
-    return best, out
+        wall = min(wall, time.perf_counter() - t0)
+        cpu = min(cpu, time.process_time() - c0)
+    return _Timing(wall, cpu), out
 
 
 def compare(bb: BodyBasis, threads: int, repeat: int) -> str:
@@ -129,7 +158,7 @@ def compare(bb: BodyBasis, threads: int, repeat: int) -> str:
     t_p2, d2 = _best(repeat, vector_positions, p2.indptr, *adj, tangent)
     np.testing.assert_allclose(d1, k1, rtol=1e-10, atol=1e-12 * np.abs(k1).max())
     np.testing.assert_allclose(d2, k2, rtol=1e-10, atol=1e-12 * np.abs(k2).max())
-    mem_map = 64 * (sf.n_nodes + 1) * 8 / 1e6  # one int64 column map per block of rows
+    mem_map = 64 * (sf.n_nodes + 1) * 4 / 1e6  # one int32 column map per block of rows (transient)
     mem_pos = (ptr.nbytes + ranks.nbytes) / 1e6
     return (f"| {disc.points.count:,} | {threads} | {t_m1:.3f} / {t_p1:.3f} | {t_m2:.3f} / {t_p2:.3f} | {t_b:.3f} | "
             f"{mem_map:.1f} / {mem_pos:.0f} |")
@@ -142,7 +171,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    log.info("| material points | threads | thermal: map / positions [s] | elastic: map / positions [s] | "
+    log.info("| material points | threads | thermal: map / positions, wall (CPU) [s] | elastic: map / positions [s] | "
              "positions build [s] | extra memory: map / positions [MB] |")
     log.info("|---|---|---|---|---|---|")
     for size in args.sizes:

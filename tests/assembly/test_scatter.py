@@ -181,3 +181,21 @@ def test_3d_elastic_and_isotropic_conduction_on_a_real_basis():
     ref = _dense_vector(sf, bb.test_grads, sf.grads, zeros, zeros, tangent)
     got = SparsityPattern(sf, 3).vector_form(sf, bb.test_grads, sf.grads, zeros, zeros, tangent).toarray()
     np.testing.assert_allclose(got, ref, atol=1e-13 * np.abs(ref).max())
+
+
+def test_pattern_of_a_dense_cluster_in_a_sparse_node_set():
+    """Rows far longer than the sampled mean (the buffer slice overflows and is redone)."""
+    rng = np.random.default_rng(7)
+    n = 3000
+    sparse_pts = [rng.choice(n, 2, replace=False) for _ in range(1500)]
+    dense_pts = [np.concatenate([np.arange(100, 140), rng.choice(n, 200, replace=False)]) for _ in range(30)]
+    dense_pts = [np.unique(p) for p in dense_pts]
+    pts = sparse_pts + dense_pts
+    offsets = np.concatenate([[0], np.cumsum([len(p) for p in pts])]).astype(np.int64)
+    sf = SimpleNamespace(offsets=offsets, indices=np.concatenate(pts).astype(np.int64), n_nodes=n, n_points=len(pts))
+    ones = sp.csr_matrix((np.ones(sf.indices.size), sf.indices, sf.offsets), shape=(sf.n_points, n))
+    ref = (ones.T @ ones).tocsr()
+    ref.sort_indices()
+    pattern = SparsityPattern(sf, 1)
+    np.testing.assert_array_equal(pattern.indptr, ref.indptr)
+    np.testing.assert_array_equal(pattern.indices, ref.indices)

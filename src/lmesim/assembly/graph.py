@@ -52,42 +52,71 @@ def node_adjacency(offsets, nbr, n):  # pragma: no cover - compiled
     return node_ptr, node_points, node_entries
 
 
+@njit(cache=True, inline="always")
+def _row(a, offsets, nbr, node_ptr, node_points, mark, out, c, end):  # pragma: no cover - compiled
+    """Write the distinct nodes of row ``a`` from ``out[c]`` on (while below ``end``); returns the count."""
+    c0 = c
+    for t in range(node_ptr[a], node_ptr[a + 1]):
+        p = node_points[t]
+        for e in range(offsets[p], offsets[p + 1]):
+            b = nbr[e]
+            if mark[b] != a:
+                mark[b] = a
+                if c < end:
+                    out[c] = b
+                c += 1
+    return c - c0
+
+
 @njit(cache=True, parallel=True)
 def node_graph(offsets, nbr, node_ptr, node_points, n):  # pragma: no cover - compiled
     """CSR ``(indptr, indices)`` (n+1,), (nnz_nodes,) of the node graph, rows sorted.
 
     Node ``b`` is in row ``a`` when a material point has both in its neighbourhood (the
-    diagonal included). Parallel over blocks of rows; each block owns a marker array.
+    diagonal included). Parallel over blocks of rows, each with its own marker array.
+    Finding a row's distinct nodes is the whole cost (each node meets every node of its
+    ~k points, about 27 times each in 2D), so it is done once: each block writes its rows
+    into its own slice of a buffer sized from the mean row length of a sample of rows
+    (1.3 times, plus a margin), and the slices are then packed. A block that overflows
+    its slice (a much denser part of the node set) has its rows redone into the result.
     """
     nblocks = max(1, min(n, _BLOCKS))
+    mark = np.full(n, -1, dtype=np.int64)
+    sampled = 0
+    total = 0
+    for a in range(0, n, 16):
+        total += _row(a, offsets, nbr, node_ptr, node_points, mark, mark, 0, 0)
+        sampled += 1
+    mean = total / max(sampled, 1)
+    cap = np.zeros(nblocks + 1, dtype=np.int64)
+    for blk in range(nblocks):
+        rows = (blk + 1) * n // nblocks - blk * n // nblocks
+        cap[blk + 1] = cap[blk] + int(1.3 * mean * rows) + 64
+    buf = np.empty(cap[nblocks], dtype=np.int64)
     counts = np.zeros(n + 1, dtype=np.int64)
+    overflow = np.zeros(nblocks, dtype=np.bool_)
     for blk in prange(nblocks):
         mark = np.full(n, -1, dtype=np.int64)
+        c = cap[blk]
+        end = cap[blk + 1]
         for a in range(blk * n // nblocks, (blk + 1) * n // nblocks):
-            c = 0
-            for t in range(node_ptr[a], node_ptr[a + 1]):
-                p = node_points[t]
-                for e in range(offsets[p], offsets[p + 1]):
-                    b = nbr[e]
-                    if mark[b] != a:
-                        mark[b] = a
-                        c += 1
-            counts[a + 1] = c
+            k = _row(a, offsets, nbr, node_ptr, node_points, mark, buf, c, end)
+            counts[a + 1] = k
+            if c + k <= end:
+                buf[c:c + k].sort()
+            c += k
+        overflow[blk] = c > end
     indptr = np.cumsum(counts)
     indices = np.empty(indptr[n], dtype=np.int64)
     for blk in prange(nblocks):
-        mark = np.full(n, -1, dtype=np.int64)
-        for a in range(blk * n // nblocks, (blk + 1) * n // nblocks):
-            c = indptr[a]
-            for t in range(node_ptr[a], node_ptr[a + 1]):
-                p = node_points[t]
-                for e in range(offsets[p], offsets[p + 1]):
-                    b = nbr[e]
-                    if mark[b] != a:
-                        mark[b] = a
-                        indices[c] = b
-                        c += 1
-            indices[indptr[a]:indptr[a + 1]].sort()
+        a0, a1 = blk * n // nblocks, (blk + 1) * n // nblocks
+        if overflow[blk]:
+            mark = np.full(n, -1, dtype=np.int64)
+            for a in range(a0, a1):
+                _row(a, offsets, nbr, node_ptr, node_points, mark, indices, indptr[a], indptr[a + 1])
+                indices[indptr[a]:indptr[a + 1]].sort()
+        else:
+            indices[indptr[a0]:indptr[a1]] = buf[cap[blk]:cap[blk] + indptr[a1] - indptr[a0]]
     return indptr, indices
 
 

@@ -2,7 +2,8 @@
 
 They were the assembly before the O(1) scatter of :mod:`lmesim.assembly.scatter` and are
 kept, independent of it (no column map, no adjacency, no contraction), as the reference
-of the tests. Same forms and arguments as the row-parallel kernels.
+of the tests. Same forms as the kernels of :mod:`lmesim.assembly.scatter`, with single-field
+arguments for the scalar and vector ones (stride = ncomp, offset 0).
 """
 
 from __future__ import annotations

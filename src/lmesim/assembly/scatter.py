@@ -8,7 +8,7 @@ row ``a`` of the node graph, ``b``'s rank in that row. Every dof row of node ``a
 the same node columns (the pattern is the node graph expanded by the stride), so the
 entry of dof row ``R`` and dof column ``b * s + c`` is ``indptr[R] + s * rank(b) + c``.
 The map is only read for nodes of the current row, which it has just written, so it
-needs no clearing between rows. It costs n integers per block; precomputed positions
+needs no clearing between rows. It costs n int32 per block (transient); precomputed positions
 per (point, pair) would cost ``sum_p k_p^2`` integers (1.6e8 bytes at 1e5 points, about
 20 times the pattern; docs/performance.md compares the two).
 
@@ -46,7 +46,7 @@ def scatter_scalar(indptr, indices, offsets, nbr, node_ptr, node_points, node_en
     data = np.zeros(indices.shape[0])
     nblocks = max(1, min(n, _BLOCKS))
     for blk in prange(nblocks):
-        colmap = np.empty(indptr.shape[0] // stride + 1, dtype=np.int64)
+        colmap = np.empty(indptr.shape[0] // stride + 1, dtype=np.int32)
         c = np.empty(q)
         for a in range(blk * n // nblocks, (blk + 1) * n // nblocks):
             row = a * stride + off
@@ -76,7 +76,7 @@ def scatter_isotropic(indptr, indices, offsets, nbr, node_ptr, node_points, node
     data = np.zeros(indices.shape[0])
     nblocks = max(1, min(n, _BLOCKS))
     for blk in prange(nblocks):
-        colmap = np.empty(indptr.shape[0] // stride + 1, dtype=np.int64)
+        colmap = np.empty(indptr.shape[0] // stride + 1, dtype=np.int32)
         c = np.empty(q)
         for a in range(blk * n // nblocks, (blk + 1) * n // nblocks):
             row = a * stride + off
@@ -86,6 +86,11 @@ def scatter_isotropic(indptr, indices, offsets, nbr, node_ptr, node_points, node
                 ea = node_entries[t]
                 for k in range(q):
                     c[k] = coef[p] * test_op[ea, k]
+                if q == 2:  # 2D gradients, unrolled (the generic loop over runtime q costs ~1.3x)
+                    c0, c1 = c[0], c[1]
+                    for eb in range(offsets[p], offsets[p + 1]):
+                        data[start + stride * colmap[nbr[eb]] + off] += c0 * trial_op[eb, 0] + c1 * trial_op[eb, 1]
+                    continue
                 for eb in range(offsets[p], offsets[p + 1]):
                     s = 0.0
                     for k in range(q):
@@ -109,7 +114,7 @@ def scatter_vector(indptr, indices, offsets, nbr, node_ptr, node_points, node_en
     data = np.zeros(indices.shape[0])
     nblocks = max(1, min(n, _BLOCKS))
     for blk in prange(nblocks):
-        colmap = np.empty(indptr.shape[0] // stride + 1, dtype=np.int64)
+        colmap = np.empty(indptr.shape[0] // stride + 1, dtype=np.int32)
         C = np.zeros((d, d, d + 1))
         starts = np.empty(d, dtype=np.int64)
         for a in range(blk * n // nblocks, (blk + 1) * n // nblocks):
@@ -135,6 +140,10 @@ def scatter_vector(indptr, indices, offsets, nbr, node_ptr, node_points, node_en
                         if i == 0:
                             s += test_hoop[ea] * tangent[p, 2, 2, 2, 2]
                         C[i, 0, d] = s
+                if d == 2:
+                    _vector_pairs_2d(data, C, starts[0], starts[1], colmap, nbr, trial_grad, trial_hoop, h, stride,
+                                     offsets[p], offsets[p + 1])
+                    continue
                 for eb in range(offsets[p], offsets[p + 1]):
                     col = stride * colmap[nbr[eb]]
                     for i in range(d):
@@ -146,6 +155,33 @@ def scatter_vector(indptr, indices, offsets, nbr, node_ptr, node_points, node_en
                                 s += C[i, 0, d] * trial_hoop[eb]
                             data[starts[i] + col + j] += s
     return data
+
+
+@njit(cache=True, inline="always")
+def _vector_pairs_2d(data, C, s0, s1, colmap, nbr, trial_grad, trial_hoop, h, stride, e0,
+                     e1):  # pragma: no cover - compiled
+    """The 2 x 2 blocks of one (point, test entry) over the trial entries ``e0:e1``, unrolled.
+
+    With ``C`` in scalars the loop is a few multiply-adds per block: the generic loops over
+    runtime d cost about twice as much (docs/performance.md).
+    """
+    c000, c001, c002 = C[0, 0, 0], C[0, 0, 1], C[0, 0, 2]
+    c010, c011 = C[0, 1, 0], C[0, 1, 1]
+    c100, c101, c102 = C[1, 0, 0], C[1, 0, 1], C[1, 0, 2]
+    c110, c111 = C[1, 1, 0], C[1, 1, 1]
+    for eb in range(e0, e1):
+        col = stride * colmap[nbr[eb]]
+        g0 = trial_grad[eb, 0]
+        g1 = trial_grad[eb, 1]
+        k00 = c000 * g0 + c001 * g1
+        k10 = c100 * g0 + c101 * g1
+        if h == 1:
+            k00 += c002 * trial_hoop[eb]
+            k10 += c102 * trial_hoop[eb]
+        data[s0 + col] += k00
+        data[s0 + col + 1] += c010 * g0 + c011 * g1
+        data[s1 + col] += k10
+        data[s1 + col + 1] += c110 * g0 + c111 * g1
 
 
 @njit(cache=True, parallel=True)
@@ -164,7 +200,7 @@ def scatter_mixed(indptr, indices, offsets, nbr, node_ptr, node_points, node_ent
     data = np.zeros(indices.shape[0])
     nblocks = max(1, min(n, _BLOCKS))
     for blk in prange(nblocks):
-        colmap = np.empty(indptr.shape[0] // stride + 1, dtype=np.int64)
+        colmap = np.empty(indptr.shape[0] // stride + 1, dtype=np.int32)
         V = np.empty((d, q))
         E = np.empty((d, d + 1))
         starts = np.empty(d, dtype=np.int64)
