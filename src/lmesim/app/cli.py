@@ -3,7 +3,8 @@
 Exit codes: 0 success; 1 the solver failed (results so far are kept, ``summary.json``
 says ``failed`` and where and when); 2 bad input (one line on stderr, nothing written);
 130 interrupted by Ctrl-C or SIGTERM (results so far are kept, ``summary.json`` says
-``interrupted``).
+``interrupted``). ``lmesim run CASE --out DIR --restart`` continues the run in DIR from
+its newest checkpoint (docs/outputs.md); a restart that cannot be done is bad input (2).
 """
 
 from __future__ import annotations
