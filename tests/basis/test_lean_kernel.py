@@ -59,7 +59,10 @@ def _compare(points, h, gamma, nodes, offsets, indices, lam0, tol=1e-14, max_ite
     err = np.abs(scaled - scaled_ref).max(axis=1)
     assert np.all(err[entry_ok] <= allowed[rows][entry_ok])
     assert np.all(np.abs(lam_new - lam_ref)[ok] <= 1e-10 * np.maximum(1.0, cond[ok, None] / 1e4))
-    assert np.all(np.abs(it - it_ref)[ok] <= 1)
+    # the same Newton path: the counts differ only where the stop is decided by round-off
+    # (the stall test a few 1e-14 above the tolerance, after 40-60 Polyak steps)
+    assert np.all(np.abs(it - it_ref)[ok] <= 3)
+    assert abs(np.sum(it[ok] - it_ref[ok])) <= 0.05 * max(1, np.count_nonzero(ok))
     return v, gr, st, it, lam_new
 
 

@@ -7,8 +7,10 @@ order. A point with support radius ``r`` scans the cells overlapping the box
 contiguous, so a point costs (2r/c + 1)^(d-1) contiguous scans, not one per cell.
 Neighbours are the nodes with ``|x - x_a|^2 < r^2``; the required nodes (host-simplex
 vertices) are appended when the scan did not find them. Two passes, parallel over
-points: count, then fill at the prefix-summed offsets (no per-point allocation, no
-write races). Within a row the neighbours are in scan (cell) order.
+points: count, then fill at the prefix-summed offsets (no write races; one candidate
+buffer per chunk of points, no per-point allocation). Both passes are branch-free in
+the distance test (about half the candidates are neighbours: a branch there is
+mispredicted half of the time). Within a row the neighbours are in scan (cell) order.
 
 Lengths are metres; the coordinates are padded to three so that one kernel serves
 1D, 2D and 3D.
@@ -28,6 +30,8 @@ CELL_FRACTION = 0.6
 #: At most this many cells per node (plus a constant), so that a few large radii over
 #: a small, sparse node set cannot make the grid huge.
 MAX_CELLS_PER_NODE = 4
+#: Points per candidate buffer in :func:`cell_neighbours`.
+_CHUNK = 256
 
 
 @dataclass(frozen=True)
@@ -41,7 +45,8 @@ class CellGrid:
     shape : (3,) int64, cells per axis (1 on padded axes)
     start : (ncells + 1,) int64, offsets of each cell's nodes in ``order``
     order : (n,) int64, node indices in cell order
-    xs : (n, 3) float64, node coordinates in cell order, metres (padded with zeros)
+    xs : (3, n) float64, node coordinates in cell order, one row per axis (contiguous
+        scans vectorise), metres (padded with zeros)
     nodes3 : (n, 3) float64, node coordinates in node order, padded
     """
 
@@ -81,7 +86,7 @@ def build_cells(nodes: np.ndarray, cell: float) -> CellGrid:
         cell *= 1.25
     inv_cell = 1.0 / cell
     start, order = _bucket(nodes3, lo, inv_cell, shape)
-    return CellGrid(lo, inv_cell, shape, start, order, np.ascontiguousarray(nodes3[order]), nodes3)
+    return CellGrid(lo, inv_cell, shape, start, order, np.ascontiguousarray(nodes3[order].T), nodes3)
 
 
 @njit(cache=True)
@@ -111,11 +116,20 @@ def _bucket(nodes3, lo, inv_cell, shape):  # pragma: no cover - compiled
 
 
 @njit(cache=True, inline="always")
-def _dist2(p, xs, t):  # pragma: no cover - compiled
-    """Squared distance of point ``p`` (3,) to row ``t`` of ``xs``; one formula for every test."""
-    d0 = xs[t, 0] - p[0]
-    d1 = xs[t, 1] - p[1]
-    d2 = xs[t, 2] - p[2]
+def _dist2(p, x3, t):  # pragma: no cover - compiled
+    """Squared distance of point ``p`` (3,) to row ``t`` of ``x3`` (n, 3) (the required nodes)."""
+    d0 = x3[t, 0] - p[0]
+    d1 = x3[t, 1] - p[1]
+    d2 = x3[t, 2] - p[2]
+    return d0 * d0 + d1 * d1 + d2 * d2
+
+
+@njit(cache=True, inline="always")
+def _dist2_sorted(p, xs, t):  # pragma: no cover - compiled
+    """Squared distance to column ``t`` of ``xs`` (3, n): bit for bit the formula of :func:`_dist2`."""
+    d0 = xs[0, t] - p[0]
+    d1 = xs[1, t] - p[1]
+    d2 = xs[2, t] - p[2]
     return d0 * d0 + d1 * d1 + d2 * d2
 
 
@@ -131,38 +145,65 @@ def _axis_range(p, r, lo, inv_cell, n):  # pragma: no cover - compiled
 
 
 @njit(cache=True, inline="always")
-def _scan(q, p, r, lo, inv_cell, shape, start, order, xs, nodes3, required, out, pos):  # pragma: no cover
-    """Count (``out`` empty) or write at ``out[pos:]`` the neighbours of point ``q``; returns the count."""
-    r2 = r * r
-    write = out.shape[0] > 0
+def _ranges(p, r, lo, inv_cell, shape):  # pragma: no cover - compiled
+    """Cell index ranges (a0, b0, a1, b1, a2, b2) overlapping the box ``p +- r``."""
     a0, b0 = _axis_range(p[0], r, lo[0], inv_cell, shape[0])
     a1, b1 = _axis_range(p[1], r, lo[1], inv_cell, shape[1])
     a2, b2 = _axis_range(p[2], r, lo[2], inv_cell, shape[2])
+    return a0, b0, a1, b1, a2, b2
+
+
+@njit(cache=True, inline="always")
+def _extra_required(q, p, r2, nodes3, required, j):  # pragma: no cover - compiled
+    """Whether required[q, j] must be appended: a node, outside the radius, not repeated."""
+    v = required[q, j]
+    if v < 0 or _dist2(p, nodes3, v) < r2:
+        return False
+    for jj in range(j):
+        if required[q, jj] == v:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _count(q, p, r, lo, inv_cell, shape, start, xs, nodes3, required):  # pragma: no cover - compiled
+    """Number of neighbours of point ``q`` (radius and required nodes), and of candidates scanned."""
+    r2 = r * r
+    a0, b0, a1, b1, a2, b2 = _ranges(p, r, lo, inv_cell, shape)
+    cnt = 0
+    cand = 0
+    for i2 in range(a2, b2 + 1):
+        for i1 in range(a1, b1 + 1):
+            row = (i2 * shape[1] + i1) * shape[0]
+            t0 = start[row + a0]
+            t1 = start[row + b0 + 1]
+            cand += t1 - t0
+            for t in range(t0, t1):  # branch-free: a neighbour test is a coin flip
+                cnt += _dist2_sorted(p, xs, t) < r2
+    for j in range(required.shape[1]):
+        cnt += _extra_required(q, p, r2, nodes3, required, j)
+    return cnt, cand
+
+
+@njit(cache=True)
+def _fill(q, p, r, lo, inv_cell, shape, start, order, xs, nodes3, required, buf, out):  # pragma: no cover
+    """Write the neighbours of point ``q`` into ``out``; ``buf`` holds at least its candidates."""
+    r2 = r * r
+    a0, b0, a1, b1, a2, b2 = _ranges(p, r, lo, inv_cell, shape)
     cnt = 0
     for i2 in range(a2, b2 + 1):
         for i1 in range(a1, b1 + 1):
             row = (i2 * shape[1] + i1) * shape[0]
             for t in range(start[row + a0], start[row + b0 + 1]):
-                if _dist2(p, xs, t) < r2:
-                    if write:
-                        out[pos + cnt] = order[t]
-                    cnt += 1
-    # Required nodes not found by the scan (outside the radius), each once.
+                # write every candidate, advance only past neighbours (no branch to mispredict)
+                buf[cnt] = order[t]
+                cnt += _dist2_sorted(p, xs, t) < r2
+    for a in range(cnt):
+        out[a] = buf[a]
     for j in range(required.shape[1]):
-        v = required[q, j]
-        if v < 0 or _dist2(p, nodes3, v) < r2:
-            continue
-        dup = False
-        for jj in range(j):
-            if required[q, jj] == v:
-                dup = True
-                break
-        if dup:
-            continue
-        if write:
-            out[pos + cnt] = v
-        cnt += 1
-    return cnt
+        if _extra_required(q, p, r2, nodes3, required, j):
+            out[cnt] = required[q, j]
+            cnt += 1
 
 
 @njit(cache=True, parallel=True)
@@ -175,18 +216,25 @@ def cell_neighbours(points3, radius, lo, inv_cell, shape, start, order, xs, node
     """
     m = points3.shape[0]
     counts = np.empty(m, dtype=np.int64)
-    none = np.empty(0, dtype=np.int64)
+    cands = np.empty(m, dtype=np.int64)
     for q in prange(m):
-        counts[q] = _scan(q, points3[q], radius[q], lo, inv_cell, shape, start, order, xs, nodes3,
-                          required, none, 0)
+        counts[q], cands[q] = _count(q, points3[q], radius[q], lo, inv_cell, shape, start, xs, nodes3, required)
     offsets = np.empty(m + 1, dtype=np.int64)
     offsets[0] = 0
     for q in range(m):
         offsets[q + 1] = offsets[q] + counts[q]
     indices = np.empty(offsets[m], dtype=np.int64)
-    for q in prange(m):
-        _scan(q, points3[q], radius[q], lo, inv_cell, shape, start, order, xs, nodes3, required, indices,
-              offsets[q])
+    nchunks = (m + _CHUNK - 1) // _CHUNK
+    for c in prange(nchunks):  # one candidate buffer per chunk of points
+        q0 = c * _CHUNK
+        q1 = min(m, q0 + _CHUNK)
+        size = 1
+        for q in range(q0, q1):
+            size = max(size, cands[q])
+        buf = np.empty(size, dtype=np.int64)
+        for q in range(q0, q1):
+            _fill(q, points3[q], radius[q], lo, inv_cell, shape, start, order, xs, nodes3, required, buf,
+                  indices[offsets[q]:offsets[q + 1]])
     return offsets, indices
 
 
