@@ -4,7 +4,8 @@ Run: ``.venv/bin/python benchmarks/bench_basis.py [--sizes 10000 100000] [--repe
 Single-threaded (NUMBA_NUM_THREADS=1) so the figure is per core. The headline figure
 is "search+LME": neighbour search (host-simplex vertices included) plus the multiplier
 solve with values and gradients, through the public ``LMEBasis`` API, best of
-``--repeat`` runs. ``--reference`` also times the previous path (scipy KD-tree search
+``--repeat`` runs (wall time; also the process CPU time, which a busy shared machine
+inflates less). ``--reference`` also times the previous path (scipy KD-tree search
 and the reference kernel of ``lmesim.basis.kernels_reference``) on the same points and
 reports the largest difference of the values and gradients.
 """
@@ -38,12 +39,16 @@ def _problem(dim: int, target_points: int):
     return nodes, mp.x, mp.h, disc.simplices[mp.simplex]
 
 
-def _best(fn, repeat: int):
-    best, out = np.inf, None
+def _best(fn, repeat: int, cpu: list | None = None):
+    """Best wall time of ``repeat`` calls (and, into ``cpu``, the best process CPU time)."""
+    best, best_cpu, out = np.inf, np.inf, None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         out = fn()
         best = min(best, time.perf_counter() - t0)
+        best_cpu = min(best_cpu, time.process_time() - c0)
+    if cpu is not None:
+        cpu.append(best_cpu)
     return best, out
 
 
@@ -66,17 +71,22 @@ def bench(dim: int, target_points: int, gamma: float, repeat: int, reference: bo
     basis.evaluate(x[:10], h[:10], required=required[:10])  # compile / load cache
     t_search, nbr = _best(lambda: basis.neighbourhoods(x, h, required), repeat)
     t_lme, sf = _best(lambda: basis.evaluate(x, h, required=required, neighbours=nbr), repeat)
-    t_total, _ = _best(lambda: basis.evaluate(x, h, required=required), repeat)
+    cpu: list = []
+    t_total, _ = _best(lambda: basis.evaluate(x, h, required=required), repeat, cpu)
     t_warm, warm = _best(lambda: basis.evaluate(x, h, neighbours=nbr, lam0=sf.lam), repeat)
     m = len(h)
     row = dict(dim=dim, gamma=gamma, points=m, nodes=len(nodes),
                neighbours=float(sf.neighbour_counts().mean()), iterations=float(sf.iterations.mean()),
                search_s=t_search, lme_s=t_lme, total_s=t_total, lme_rate=m / t_lme, total_rate=m / t_total,
+               total_cpu_rate=m / cpu[0],
                warm_rate=m / t_warm, warm_iterations=float(warm.iterations.mean()))
     if reference:
         _reference_path(basis, x[:10], h[:10], required[:10])  # compile / load cache
-        t_ref, (off, idx, vals, grads, status) = _best(lambda: _reference_path(basis, x, h, required), repeat)
+        ref_cpu: list = []
+        t_ref, (off, idx, vals, grads, status) = _best(lambda: _reference_path(basis, x, h, required), repeat,
+                                                       ref_cpu)
         row["reference_rate"] = m / t_ref
+        row["reference_cpu_rate"] = m / ref_cpu[0]
         # Compare entry by entry after sorting each row by node index (the order may differ).
         same = np.array_equal(off, sf.offsets)
         if same:
@@ -109,9 +119,10 @@ def main() -> None:
     log.info("# %s %s, Python %s, NUMBA_NUM_THREADS=%s, best of %d", platform.machine(), platform.processor(),
              platform.python_version(), os.environ["NUMBA_NUM_THREADS"], args.repeat)
     head = ("| dim | gamma | material points | nodes | mean neighbours | Newton its | search [s] | LME [s] | "
-            "LME pts/s | search+LME [s] | search+LME pts/s | warm-start pts/s (its) |")
+            "LME pts/s | search+LME [s] | search+LME pts/s | search+LME pts/s (CPU time) | warm-start pts/s (its) |")
     if args.reference:
-        head += " previous path pts/s | same sets | max diff (values, h grads) | retried |"
+        head += (" previous path pts/s (CPU time) | speed-up (CPU time) | same sets | max diff (values, h grads) | "
+                 "retried |")
     log.info(head)
     log.info("|" + "---|" * (head.count("|") - 1))
     for dim in args.dims:
@@ -119,11 +130,12 @@ def main() -> None:
             r = bench(dim, size, args.gamma, args.repeat, args.reference)
             line = (f"| {r['dim']}D | {r['gamma']} | {r['points']:,} | {r['nodes']:,} | {r['neighbours']:.1f} | "
                     f"{r['iterations']:.1f} | {r['search_s']:.3f} | {r['lme_s']:.3f} | {r['lme_rate']:,.0f} | "
-                    f"{r['total_s']:.3f} | {r['total_rate']:,.0f} | {r['warm_rate']:,.0f} "
+                    f"{r['total_s']:.3f} | {r['total_rate']:,.0f} | {r['total_cpu_rate']:,.0f} | {r['warm_rate']:,.0f} "
                     f"({r['warm_iterations']:.1f}) |")
             if args.reference:
-                line += (f" {r['reference_rate']:,.0f} | {r['same_sets']} | {r['max_diff']:.1e} | "
-                         f"{r['reference_failed']} |")
+                line += (f" {r['reference_rate']:,.0f} ({r['reference_cpu_rate']:,.0f}) | "
+                         f"{r['total_cpu_rate'] / r['reference_cpu_rate']:.1f} | {r['same_sets']} | "
+                         f"{r['max_diff']:.1e} | {r['reference_failed']} |")
             log.info(line)
 
 

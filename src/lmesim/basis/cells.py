@@ -153,23 +153,30 @@ def _ranges(p, r, lo, inv_cell, shape):  # pragma: no cover - compiled
     return a0, b0, a1, b1, a2, b2
 
 
-@njit(cache=True, inline="always")
-def _extra_required(q, p, r2, nodes3, required, j):  # pragma: no cover - compiled
-    """Whether required[q, j] must be appended: a node, outside the radius, not repeated."""
-    v = required[q, j]
-    if v < 0 or _dist2(p, nodes3, v) < r2:
-        return False
-    for jj in range(j):
-        if required[q, jj] == v:
-            return False
-    return True
+@njit(cache=True)
+def _required_extra(q, p, r2, nodes3, required, out):  # pragma: no cover - compiled
+    """The required nodes of point ``q`` that the radius missed, each once; written to ``out`` if not empty.
+
+    Returns their number.
+    """
+    cnt = 0
+    for j in range(required.shape[1]):
+        v = required[q, j]
+        if v < 0 or _dist2(p, nodes3, v) < r2:
+            continue
+        dup = False
+        for jj in range(j):
+            dup = dup or required[q, jj] == v
+        if not dup:
+            if out.shape[0] > 0:
+                out[cnt] = v
+            cnt += 1
+    return cnt
 
 
 @njit(cache=True)
-def _count(q, p, r, lo, inv_cell, shape, start, xs, nodes3, required):  # pragma: no cover - compiled
-    """Number of neighbours of point ``q`` (radius and required nodes), and of candidates scanned."""
-    r2 = r * r
-    a0, b0, a1, b1, a2, b2 = _ranges(p, r, lo, inv_cell, shape)
+def _scan_count(p, r2, a0, b0, a1, b1, a2, b2, shape, start, xs):  # pragma: no cover - compiled
+    """Numbers of nodes within the radius and of candidates in the cell box."""
     cnt = 0
     cand = 0
     for i2 in range(a2, b2 + 1):
@@ -180,16 +187,12 @@ def _count(q, p, r, lo, inv_cell, shape, start, xs, nodes3, required):  # pragma
             cand += t1 - t0
             for t in range(t0, t1):  # branch-free: a neighbour test is a coin flip
                 cnt += _dist2_sorted(p, xs, t) < r2
-    for j in range(required.shape[1]):
-        cnt += _extra_required(q, p, r2, nodes3, required, j)
     return cnt, cand
 
 
 @njit(cache=True)
-def _fill(q, p, r, lo, inv_cell, shape, start, order, xs, nodes3, required, buf, out):  # pragma: no cover
-    """Write the neighbours of point ``q`` into ``out``; ``buf`` holds at least its candidates."""
-    r2 = r * r
-    a0, b0, a1, b1, a2, b2 = _ranges(p, r, lo, inv_cell, shape)
+def _scan_fill(p, r2, a0, b0, a1, b1, a2, b2, shape, start, order, xs, buf):  # pragma: no cover - compiled
+    """Nodes within the radius into ``buf[:cnt]`` (``buf`` holds all candidates); returns cnt."""
     cnt = 0
     for i2 in range(a2, b2 + 1):
         for i1 in range(a1, b1 + 1):
@@ -198,12 +201,7 @@ def _fill(q, p, r, lo, inv_cell, shape, start, order, xs, nodes3, required, buf,
                 # write every candidate, advance only past neighbours (no branch to mispredict)
                 buf[cnt] = order[t]
                 cnt += _dist2_sorted(p, xs, t) < r2
-    for a in range(cnt):
-        out[a] = buf[a]
-    for j in range(required.shape[1]):
-        if _extra_required(q, p, r2, nodes3, required, j):
-            out[cnt] = required[q, j]
-            cnt += 1
+    return cnt
 
 
 @njit(cache=True, parallel=True)
@@ -217,8 +215,14 @@ def cell_neighbours(points3, radius, lo, inv_cell, shape, start, order, xs, node
     m = points3.shape[0]
     counts = np.empty(m, dtype=np.int64)
     cands = np.empty(m, dtype=np.int64)
+    none = np.empty(0, dtype=np.int64)
     for q in prange(m):
-        counts[q], cands[q] = _count(q, points3[q], radius[q], lo, inv_cell, shape, start, xs, nodes3, required)
+        p = points3[q]
+        r = radius[q]
+        r2 = r * r
+        a0, b0, a1, b1, a2, b2 = _ranges(p, r, lo, inv_cell, shape)
+        cnt, cands[q] = _scan_count(p, r2, a0, b0, a1, b1, a2, b2, shape, start, xs)
+        counts[q] = cnt + _required_extra(q, p, r2, nodes3, required, none)
     offsets = np.empty(m + 1, dtype=np.int64)
     offsets[0] = 0
     for q in range(m):
@@ -233,8 +237,16 @@ def cell_neighbours(points3, radius, lo, inv_cell, shape, start, order, xs, node
             size = max(size, cands[q])
         buf = np.empty(size, dtype=np.int64)
         for q in range(q0, q1):
-            _fill(q, points3[q], radius[q], lo, inv_cell, shape, start, order, xs, nodes3, required, buf,
-                  indices[offsets[q]:offsets[q + 1]])
+            p = points3[q]
+            r = radius[q]
+            r2 = r * r
+            a0, b0, a1, b1, a2, b2 = _ranges(p, r, lo, inv_cell, shape)
+            cnt = _scan_fill(p, r2, a0, b0, a1, b1, a2, b2, shape, start, order, xs, buf)
+            o = offsets[q]
+            for a in range(cnt):
+                indices[o + a] = buf[a]
+            if offsets[q + 1] > o + cnt:
+                _required_extra(q, p, r2, nodes3, required, indices[o + cnt:offsets[q + 1]])
     return offsets, indices
 
 
