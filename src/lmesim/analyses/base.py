@@ -174,5 +174,5 @@ def register(cls: type[Analysis]) -> type[Analysis]:
 def analyses() -> dict[str, type[Analysis]]:
     """{name: class} of every analysis (imports the shipped ones on first use)."""
     if not _REGISTRY:
-        from lmesim.analyses import elastic, material_point, thermal  # noqa: F401
+        from lmesim.analyses import elastic, material_point, thermal, thermomechanical  # noqa: F401
     return dict(_REGISTRY)

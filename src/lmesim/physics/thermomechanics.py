@@ -39,6 +39,7 @@ from lmesim.assembly.dofs import DofMap
 from lmesim.assembly.pattern import SparsityPattern
 from lmesim.basis.body import BodyBasis
 from lmesim.core.fields import FieldStore
+from lmesim.materials.conduction import pulled_back_conductivity
 from lmesim.materials.state import ConstitutiveError, ConstitutiveUpdate, UpdateResult
 from lmesim.physics.kinematics import deformation_gradient, internal_force
 
@@ -96,6 +97,8 @@ class CoupledBody:
         self.reference = bb.disc.nodes  # (n, d) reference positions X, m
         self.u_dofs = self.dofmap.dofs("u")  # (n, d)
         self.T_dofs = self.dofmap.dofs("T", 0)  # (n,)
+        #: assemble the u-T and T-T blocks (False when every temperature is prescribed)
+        self.thermal_blocks = True
         self._values_op = np.ascontiguousarray(sf.values[:, None])  # (nnz, 1)
         self._thermal_op = np.ascontiguousarray(np.column_stack([sf.values, sf.grads]))  # (nnz, 1 + d)
         # residual floors for bodies at rest: a stress of 1e-4 mu on the largest point (N), and the
@@ -150,6 +153,25 @@ class CoupledBody:
         pick[self.dofmap.offset("u"): self.dofmap.offset("u") + self.dim] = 1.0
         return sp.kron(scalar, sp.diags(pick), format="csr")
 
+    def conduction_entropy_heat(self, store: FieldStore, z_n: np.ndarray, dt: float) -> np.ndarray | None:
+        """Lagged entropy production of conduction as a heat (m,) J/m^3: ``dt k grad T_n . K grad T_n / T_n``.
+
+        The stationarity of ``-dt chi(-grad T / T_n)`` in T is ``dt div(k grad T / T_n)``, which is
+        the heat equation divided by T_n only where T_n is uniform: it lacks
+        ``dt k grad T . grad T_n / T_n^2``, the entropy that conduction produces. Added here
+        from the start of the step (a known source, so the tangent stays the symmetric
+        Hessian), the coupled thermal equation reproduces the standard heat equation as
+        ``dt -> 0`` (first order in dt); without it the conduction plate ends 2.9 K low
+        (tests/analyses/test_coupled_closed_forms.py). None without conduction.
+        """
+        if not self.conduction:
+            return None
+        _, T_n = self.split(z_n)
+        g = np.zeros((self.bb.sf.n_points, 3))
+        g[:, : self.dim] = self.bb.sf.gradient(T_n)
+        K = pulled_back_conductivity(store["F_prev"]) * self.update.material.conductivity_W_mK
+        return dt * np.einsum("mi,mij,mj->m", g, K, g) / store["T_prev"]
+
     def evaluate(self, store: FieldStore, z: np.ndarray, dt: float, heat: np.ndarray | None = None,
                  tangent: bool = True) -> BodyTerms:
         """Potential, residual and (optionally) tangent of the body at trial dofs z (N,).
@@ -193,13 +215,21 @@ class CoupledBody:
         force_scale = float(np.max(np.abs(res.P).max(axis=(1, 2)) * w * _mean_abs_gradient(sf, rows), initial=0.0))
         heat_scale = float(max(np.max(np.abs(capacity_part), initial=0.0), np.max(np.abs(conduction_part),
                                                                                    initial=0.0)))
-        data = self._tangent_data(res, w) if tangent else None
-        return BodyTerms(float(np.dot(w, value)), residual, force_scale, heat_scale, data, F, Tp, gT, res)
+        terms = BodyTerms(float(np.dot(w, value)), residual, force_scale, heat_scale, None, F, Tp, gT, res)
+        if tangent:
+            terms.data = self.tangent_data(terms)
+        return terms
+
+    def tangent_data(self, terms: BodyTerms) -> np.ndarray:
+        """Tangent data (nnz,) in the coupled pattern of evaluated terms (the exact Hessian)."""
+        return self._tangent_data(terms.update, self.weight)
 
     def _tangent_data(self, res: UpdateResult, w: np.ndarray) -> np.ndarray:
         bb, sf, d, pat = self.bb, self.bb.sf, self.dim, self.pattern
         uu = np.ascontiguousarray(w[:, None, None, None, None] * res.A)
         data = pat.vector_data(sf, sf.grads, sf.grads, bb.hoop, bb.hoop, uu, "u")
+        if not self.thermal_blocks:  # every temperature is prescribed: only the u-u block is used
+            return data
         tt = np.zeros((sf.n_points, 1 + d, 1 + d))
         tt[:, 0, 0] = w * res.d2WdT2
         if res.conduction is not None:

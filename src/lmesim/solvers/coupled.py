@@ -104,9 +104,8 @@ class CoupledProblem:
         self._h = np.zeros(self._qw.size)
         for c in self.convection:
             self._h[c.points] += c.coefficient
-        self._conv_matrix = (self._nb.T @ sp.diags(self._qw * self._h) @ self._nb).tocsr()
-        vol = float(self.body.weight.sum())
-        self._volume = vol
+        # every temperature prescribed (isothermal runs): the u-T and T-T blocks drop out of the reduction
+        self.body.thermal_blocks = bool(self._q_heat.any())
 
     @property
     def dynamic(self) -> bool:
@@ -121,12 +120,12 @@ class CoupledProblem:
         return self._t @ q + self.constraints.offset(t)
 
     # -- boundary heat -------------------------------------------------------------------
-    def _boundary_heat(self, z: np.ndarray, z_n: np.ndarray, t: float, dt: float):
-        """Thermal residual of the boundary terms (n,), J/K, its matrix and the heat flows in and out (W)."""
-        _, T = self.body.split(z)
-        _, T_n = self.body.split(z_n)
+    def _boundary_setup(self, z_n: np.ndarray, t: float, dt: float) -> dict:
+        """What the boundary heat terms of a step need, computed once per step (not per iterate)."""
+        if not self.fluxes and not self.convection:
+            return {"active": False, "matrix": None}
         nb, w = self._nb, self._qw
-        Tq = nb @ T
+        _, T_n = self.body.split(z_n)
         Tnq = nb @ T_n
         q_in = np.zeros(w.size)
         for f in self.fluxes:
@@ -134,11 +133,21 @@ class CoupledProblem:
         air = np.zeros(w.size)
         for c in self.convection:
             air[c.points] = evaluate_value(c.air_temperature, self._qx[c.points], t)
-        q_conv = -self._h * (Tq - air)  # W/m^2 into the body
-        r = -dt * (nb.T @ (w * (q_in + q_conv) / Tnq))
-        matrix = dt * (nb.T @ sp.diags(w * self._h / Tnq) @ nb)
-        flow = w * (q_in + q_conv)
-        return r, matrix, float(flow[flow > 0].sum()), float(-flow[flow < 0].sum())
+        matrix = None
+        if self.convection:
+            matrix = _embed(dt * (nb.T @ sp.diags(w * self._h / Tnq) @ nb), self.body)
+        return {"active": True, "matrix": matrix, "q_in": q_in, "air": air, "scale": dt * w / Tnq}
+
+    def _boundary_heat(self, z: np.ndarray, setup: dict) -> tuple[np.ndarray, float, float]:
+        """Thermal residual of the boundary terms (n,), J/K, and the heat flows in and out (W)."""
+        if not setup["active"]:
+            return np.zeros(self.body.n_nodes), 0.0, 0.0
+        _, T = self.body.split(z)
+        nb = self._nb
+        flux = setup["q_in"] - self._h * (nb @ T - setup["air"])  # W/m^2 into the body
+        r = -(nb.T @ (setup["scale"] * flux))
+        flow = self._qw * flux
+        return r, float(flow[flow > 0].sum()), float(-flow[flow < 0].sum())
 
     # -- the step ------------------------------------------------------------------------
     def step(self, state: CoupledState, dt: float,
@@ -153,9 +162,9 @@ class CoupledProblem:
         body = self.body
         t1 = state.time_s + dt
         z_n = state.z
-        heat = None
-        if body.update.explicit_heating:
-            heat = state.store["heat_rate"] * dt  # lagged explicit Taylor-Quinney heat, J/m^3
+        heat = body.conduction_entropy_heat(state.store, z_n, dt)
+        if body.update.explicit_heating:  # lagged explicit Taylor-Quinney heat, J/m^3
+            heat = state.store["heat_rate"] * dt + (0.0 if heat is None else heat)
         f_ext = self.dead_load(t1)
         g_masters = self.constraints.master_loads(t1)
         u_mask = np.zeros(body.size, dtype=bool)
@@ -165,35 +174,38 @@ class CoupledProblem:
         if self.dynamic:
             inert_base = z_n + dt * state.v + 0.25 * dt**2 * state.a  # u-part of the Newmark predictor
 
-        def full_residual(z: np.ndarray, tangent: bool):
-            terms = body.evaluate(state.store, z, dt, heat, tangent)
+        r_fixed = self._boundary_setup(z_n, t1, dt)
+
+        def evaluate(q: np.ndarray) -> Evaluation:
+            z = self.expand(q, t1)
+            terms = body.evaluate(state.store, z, dt, heat, tangent=False)
             r = terms.residual - np.where(u_mask, f_ext, 0.0)
-            r_b, m_b, q_in, q_out = self._boundary_heat(z, z_n, t1, dt)
+            r_b, q_in, q_out = self._boundary_heat(z, r_fixed)
             r[body.T_dofs] += r_b
-            inertia = np.zeros(body.size)
+            inertia = np.zeros(0)
             if self.dynamic:
                 inertia = self.mass @ (c_mass * np.where(u_mask, z - inert_base, 0.0))
                 r += inertia
-            k = None
-            if tangent:
-                k = body.pattern.matrix(terms.data)
-                k = k + _embed(m_b, body) if m_b.nnz else k
+
+            def tangent() -> sp.csr_matrix:
+                k = body.pattern.matrix(body.tangent_data(terms))
+                if r_fixed["matrix"] is not None:
+                    k = k + r_fixed["matrix"]
                 if self.dynamic:
                     k = k + c_mass * self.mass
-            return terms, r, k, inertia, (q_in, q_out)
+                return (self._tt @ k @ self._t).tocsc()
 
-        def evaluate(q: np.ndarray, tangent: bool) -> Evaluation:
-            z = self.expand(q, t1)
-            terms, r, k, inertia, heat_flows = full_residual(z, tangent)
             rq = self._tt @ r - g_masters
-            kq = (self._tt @ k @ self._t).tocsc() if k is not None else None
             fs = max(terms.force_scale, float(np.abs(f_ext).max(initial=0.0)),
                      float(np.abs(inertia).max(initial=0.0)), float(np.abs(g_masters).max(initial=0.0)),
                      body.force_floor)
             hs = max(terms.heat_scale, body.heat_floor)
-            return Evaluation(rq, kq, self._q_mech, self._q_heat, fs, hs, payload=(z, terms, r, heat_flows))
+            return Evaluation(rq, tangent, self._q_mech, self._q_heat, fs, hs, payload=(z, terms, r, (q_in, q_out)))
 
-        q0 = self.reduce(z_n if guess is None else guess)
+        if guess is None:  # extrapolate the motion of the last step (quasi-static: v is (z_n - z_n-1) / dt);
+            # not the acceleration: at an impact it is a spike and sends the guess away
+            guess = z_n + dt * state.v
+        q0 = self.reduce(guess)
         q, ev, report = newton(evaluate, q0, self.newton_settings, self.solver, what=f"step to t = {t1:.6g} s")
         z1, terms, r, (q_in, q_out) = ev.payload
         return self._commit(state, dt, z1, terms, r, f_ext, q_in, q_out), report, terms

@@ -44,19 +44,29 @@ class NewtonSettings:
 class Evaluation:
     """What the problem returns at a trial point q.
 
-    residual : (nq,) reduced residual; matrix : (nq, nq) reduced tangent or None;
-    mech, heat : (nq,) boolean masks of the mechanical and thermal unknowns;
+    residual : (nq,) reduced residual; tangent : a callable building the (nq, nq) reduced
+    tangent, called at most once (:attr:`matrix`) and only for accepted iterates, so that
+    rejected line-search trials cost a residual only; mech, heat : (nq,) boolean masks of
+    the mechanical and thermal unknowns;
     force_scale, heat_scale : the scales of the two residuals (N, J/K); payload : anything
     the caller wants back for the converged point
     """
 
     residual: np.ndarray
-    matrix: sp.spmatrix | None
+    tangent: Callable[[], sp.spmatrix]
     mech: np.ndarray
     heat: np.ndarray
     force_scale: float
     heat_scale: float
     payload: object = None
+    _matrix: sp.spmatrix | None = None
+
+    @property
+    def matrix(self) -> sp.spmatrix:
+        """The reduced tangent (nq, nq), built on first use."""
+        if self._matrix is None:
+            self._matrix = self.tangent()
+        return self._matrix
 
     def norms(self) -> tuple[float, float]:
         """Scaled infinity norms (mechanical, thermal)."""
@@ -95,10 +105,10 @@ class NewtonFailure(SolverError):
         self.report = report
 
 
-def newton(evaluate: Callable[[np.ndarray, bool], Evaluation], q0: np.ndarray,
+def newton(evaluate: Callable[[np.ndarray], Evaluation], q0: np.ndarray,
            settings: NewtonSettings | None = None, solver: LinearSolver | None = None,
            what: str = "coupled step") -> tuple[np.ndarray, Evaluation, NewtonReport]:
-    """Solve ``R(q) = 0`` from q0; ``evaluate(q, tangent)`` returns an :class:`Evaluation`.
+    """Solve ``R(q) = 0`` from q0; ``evaluate(q)`` returns an :class:`Evaluation`.
 
     Returns (q, evaluation at q, report). Raises :class:`NewtonFailure` with the report
     when it does not converge (diverged, stalled, constitutive failure or a failed solve).
@@ -108,7 +118,7 @@ def newton(evaluate: Callable[[np.ndarray, bool], Evaluation], q0: np.ndarray,
     report = NewtonReport(STALLED, 0)
     q = np.array(q0, dtype=float)
     try:
-        ev = evaluate(q, True)
+        ev = evaluate(q)
     except ConstitutiveError as exc:
         report.reason, report.message = CONSTITUTIVE, f"{what}: at the initial guess: {exc}"
         raise NewtonFailure(report) from None
@@ -158,7 +168,7 @@ def _line_search(evaluate, q, dq, ev0: Evaluation, s: NewtonSettings):
     failure = ""
     for _cut in range(s.max_cuts + 1):
         try:
-            trial = evaluate(q + step * dq, True)
+            trial = evaluate(q + step * dq)
         except ConstitutiveError as exc:
             failure = str(exc)
             step *= 0.5

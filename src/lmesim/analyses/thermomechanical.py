@@ -1,0 +1,378 @@
+"""``thermomechanical``: the monolithic coupled solver at finite strain (quasi-static or dynamic).
+
+Nodal displacements and temperatures are solved together by one Newton per step on the
+incremental potential (formulation notes section 2, eqs 2.51-2.69), total Lagrangian,
+with the finite-strain thermo-visco-plastic material of :mod:`lmesim.materials`, Newmark
+(average acceleration) inertia in ``dynamic`` mode, adaptive time steps, rigid platens
+and restartable runs. Outputs: :mod:`lmesim.analyses.thermomechanical_outputs`
+(docs/outputs.md). SI units throughout (m, K, s, N, Pa, J, W).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterator
+from typing import Any, ClassVar
+
+import numpy as np
+
+from lmesim.analyses.base import Step, register
+from lmesim.analyses.checkpointkeys import CHECKPOINT
+from lmesim.analyses.common import BASIS, GEOMETRY, PROBE, REGION
+from lmesim.analyses.material_keys import MATERIAL
+from lmesim.analyses.material_point import build_material
+from lmesim.analyses.thermal import THERMAL_BCS
+from lmesim.analyses.thermomechanical_outputs import CoupledOutputs
+from lmesim.analyses.timekeys import MAX_STEPS
+from lmesim.core.case import time_value
+from lmesim.core.errors import SolverError
+from lmesim.core.fields import FieldStore
+from lmesim.core.schema import REQUIRED, Key, at_least, in_range, label, one_of, positive
+from lmesim.materials.state import ConstitutiveError, ConstitutiveUpdate
+from lmesim.physics.conditions import BoundaryFlux, Convection
+from lmesim.physics.conduction import boundary_load
+from lmesim.physics.thermomechanics import CoupledBody
+from lmesim.solvers.adaptive import StepControl, march
+from lmesim.solvers.constraints import Constraints, TiedGroup
+from lmesim.solvers.coupled import CoupledProblem, CoupledState
+from lmesim.solvers.newton import NewtonSettings
+
+log = logging.getLogger(__name__)
+
+_VALUE = (float, dict)  # a number or a {times_s, values} table
+COMPONENTS = "xyzr"
+
+COUPLED_BCS = {
+    "displacement": {"region": REGION,
+                     **{f"{c}_m": Key(_VALUE, None, f"displacement component {c}, m (number or {{times_s, values}})")
+                        for c in COMPONENTS}},
+    "traction": {"region": REGION,
+                 **{f"{c}_Pa": Key(_VALUE, None, f"dead traction component {c} on the reference surface, Pa")
+                    for c in COMPONENTS}},
+    "pressure": {"region": REGION,
+                 "value_Pa": Key(_VALUE, REQUIRED, "dead pressure on the reference surface (along -n0), Pa")},
+    "rigid_platen": {"region": REGION,
+                     "name": Key(str, REQUIRED, "platen name, used in history.csv columns and metrics", label),
+                     "component": Key(str, REQUIRED, "the displacement component the platen's nodes share"),
+                     "force_N": Key(_VALUE, None, "total force on the platen along component, N (axisymmetric: "
+                                    "whole ring; planar 2D: per metre of depth)"),
+                     "displacement_m": Key(_VALUE, None, "platen displacement along component, m")},
+    **THERMAL_BCS,
+}
+
+TIME = {
+    "end_s": Key(float, REQUIRED, "end time, s", positive),
+    "dt_s": Key(float, REQUIRED, "first time step, s (at most end_s)", positive),
+    "dt_min_s": Key(float, None, "smallest step before the run stops, s (default dt_s / 1024)", positive),
+    "dt_max_s": Key(float, None, "largest step, s (default dt_s)", positive),
+    "growth": Key(float, 1.5, "step growth after an easy step (Newton in <= 5 iterations), > 1",
+                  lambda v: None if v > 1.0 else "must exceed 1"),
+    "cut": Key(float, 0.5, "step reduction after a failed step, in (0, 1)", in_range(0.0, 1.0)),
+    "max_steps": MAX_STEPS,
+}
+
+DYNAMICS = {
+    "mode": Key(str, "quasi_static", "quasi_static | dynamic (implicit Newmark, average acceleration)",
+                one_of("quasi_static", "dynamic")),
+    "mass": Key(str, "consistent", "consistent | lumped (row-sum) mass matrix", one_of("consistent", "lumped")),
+    "body_force_m_s2": Key(list, None, "body force per unit mass (gravity), m/s^2, one per component"),
+}
+
+THERMAL = {
+    "mode": Key(str, "coupled", "coupled (temperatures solved with the mechanics) | isothermal (held at the "
+                "initial temperature; the heat of plastic flow leaves the body)", one_of("coupled", "isothermal")),
+    "conduction": Key(bool, True, "Fourier conduction between material points (false: adiabatic points)"),
+}
+
+SOLVER = {
+    "newton_tol": Key(float, 1e-8, "relative tolerance of each scaled residual (mechanical, thermal), in "
+                      "[1e-14, 1e-3]", in_range(1e-14, 1e-3, closed=True)),
+    "max_iterations": Key(int, 25, "Newton iterations per step before the step is cut", at_least(2)),
+    "line_search": Key(bool, True, "backtracking line search on the residual norm"),
+}
+
+INITIAL = {
+    "temperature_K": Key(float, 293.15, "initial temperature, K", positive),
+    "velocity_m_s": Key(list, None, "initial uniform velocity, m/s, one per component (dynamic mode)"),
+}
+
+OUTPUT_SHAPE = {
+    "impact_face": Key(str, "z_min", "region of the face whose spread is reported as mushroom_radius_mm "
+                       "(axisymmetric)"),
+}
+
+
+def _vector(case, value: Any, dim: int, where: str) -> np.ndarray:
+    ok = (isinstance(value, list) and len(value) == dim
+          and all(isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v) for v in value))
+    if not ok:
+        raise case.error(f"{where} = {value!r} must be {dim} finite numbers")
+    return np.asarray(value, dtype=float)
+
+
+@register
+class Thermomechanical(CoupledOutputs):
+    """Monolithic coupled thermo-mechanics at finite strain (Newton on nodal u and T)."""
+
+    name = "thermomechanical"
+    description = "coupled finite-strain thermo-visco-plasticity (monolithic Newton, quasi-static or dynamic)"
+    sections: ClassVar = {"geometry": GEOMETRY, "basis": BASIS, "time": TIME, "dynamics": DYNAMICS,
+                          "thermal": THERMAL, "solver": SOLVER, "initial": INITIAL, "checkpoint": CHECKPOINT,
+                          "shape": OUTPUT_SHAPE}
+    required_sections = ("geometry", "time", "material")
+    arrays: ClassVar = {"probe": PROBE}
+    material_keys: ClassVar = tuple(MATERIAL)
+    bc_types = COUPLED_BCS
+    supports_restart = True
+
+    # -- checks --------------------------------------------------------------------------
+    def check(self) -> None:
+        super().check()
+        case = self.case
+        t = case["time"]
+        if t["dt_s"] > t["end_s"]:
+            raise case.error(f"[time] dt_s = {t['dt_s']:g} exceeds end_s = {t['end_s']:g}")
+        t["dt_max_s"] = t["dt_max_s"] or t["dt_s"]
+        t["dt_min_s"] = t["dt_min_s"] or t["dt_s"] / 1024.0
+        if t["dt_min_s"] > t["dt_s"] or t["dt_s"] > t["dt_max_s"]:
+            raise case.error(f"[time] needs dt_min_s <= dt_s <= dt_max_s (have {t['dt_min_s']:g}, {t['dt_s']:g}, "
+                             f"{t['dt_max_s']:g})")
+        estimate = t["end_s"] / t["dt_max_s"]
+        if estimate > t["max_steps"]:
+            raise case.error(f"[time] end_s = {t['end_s']:g} s with dt_max_s = {t['dt_max_s']:g} s makes at least "
+                             f"{estimate:.3g} steps, more than max_steps = {t['max_steps']} (raise [time] max_steps)")
+        if case.get("basis").get("gradient_correction") is True:
+            raise case.error("[basis] gradient_correction = true (test-side) has no potential: the coupled solver "
+                             "needs \"symmetric\" (default) or false")
+        if "initial" in case.given and "velocity_m_s" in case.given.get("initial", set()) \
+                and case["dynamics"]["mode"] != "dynamic":
+            raise case.error("[initial] velocity_m_s needs [dynamics] mode = \"dynamic\" (a quasi-static run has "
+                             "no velocities)")
+        isothermal = case["thermal"]["mode"] == "isothermal"
+        for bc in case.bcs:
+            if isothermal and bc["type"] in THERMAL_BCS:
+                raise case.error(f"{bc['where']}: a {bc['type']} condition with [thermal] mode = \"isothermal\" "
+                                 "would be ignored (the temperatures are held)")
+        self.material = build_material(case, case.src)
+        if self.material.melting_temperature_K() <= case["initial"]["temperature_K"]:
+            raise case.error(f"[initial] temperature_K = {case['initial']['temperature_K']:g} is at or above the "
+                             f"material's melting temperature {self.material.melting_temperature_K():g} K")
+
+    def describe(self) -> str:
+        c = self.case
+        return (f"{self.name} ({c['dynamics']['mode']}, thermal {c['thermal']['mode']}), material "
+                f"{self.material.name}, {len(c.bcs)} boundary conditions")
+
+    @property
+    def total_steps(self) -> int:
+        t = self.case["time"]
+        return max(1, int(round(t["end_s"] / t["dt_s"])))
+
+    # -- building ------------------------------------------------------------------------
+    def build_conditions(self) -> None:
+        case, disc = self.case, self.disc
+        comps = self.components()
+        d = disc.dim
+        stride = d + 1
+        n = disc.n_nodes
+        self.constraints = Constraints(n * stride)
+        self._fluxes, self._convection, self._tractions, self._platens = [], [], [], []
+        fixed_u = np.zeros((n, d), dtype=bool)
+        tied = np.zeros(n * stride, dtype=bool)
+        normals = disc.boundary.normals[disc.boundary.qfacet]
+        for bc in case.bcs:
+            where, kind = bc["where"], bc["type"]
+            if kind == "displacement":
+                nodes_in = self.regions(bc, True)
+                given = self._components_given(bc, "m", comps)
+                for i, c in enumerate(comps):
+                    if c in given:
+                        if disc.kind == "axisymmetric" and i == 0 and self._on_axis(nodes_in).any() \
+                                and bc["r_m"] != 0.0:
+                            raise case.error(f"{where}: r_m on nodes of the axis r = 0, where u_r is 0 (exclude "
+                                             "the axis from the region)")
+                        value = time_value(bc[f"{c}_m"], where, case.src)
+                        idx = np.flatnonzero(nodes_in)
+                        fixed_u[idx, i] = True
+                        self.constraints.fix(idx * stride + i, lambda t, v=value, k=idx.size: np.full(k, _at(v, t)))
+            elif kind == "traction":
+                given = self._components_given(bc, "Pa", comps)
+                self._tractions.append((self.regions(bc, False), [
+                    time_value(bc[f"{c}_Pa"], where, case.src) if c in given else 0.0 for c in comps], None))
+            elif kind == "pressure":
+                pts = self.regions(bc, False)
+                self._tractions.append((pts, None, (time_value(bc["value_Pa"], where, case.src), normals)))
+            elif kind == "rigid_platen":
+                self._platen(bc, comps, fixed_u, tied, stride)
+            elif kind == "temperature":
+                nodes_in = self.regions(bc, True)
+                idx = np.flatnonzero(nodes_in)
+                value = time_value(bc["value_K"], where, case.src)
+                self.constraints.fix(idx * stride + d, lambda t, v=value, k=idx.size: np.full(k, _at(v, t)))
+            elif kind == "heat_flux":
+                self._fluxes.append(BoundaryFlux(self.regions(bc, False), time_value(bc["value_W_m2"], where,
+                                                                                     case.src)))
+            elif kind == "convection":
+                self._convection.append(Convection(self.regions(bc, False), bc["h_W_m2K"],
+                                                   time_value(bc["air_temperature_K"], where, case.src)))
+        if case["thermal"]["mode"] == "isothermal":
+            T0 = case["initial"]["temperature_K"]
+            self.constraints.fix(np.arange(n) * stride + d, T0)
+        self._fixed_u = fixed_u
+        try:
+            self.constraints.matrix()
+        except ValueError as exc:
+            raise case.error(f"[[bc]] rigid_platen: {exc}") from None
+        dyn = case["dynamics"]
+        self._gravity = (_vector(case, dyn["body_force_m_s2"], d, "[dynamics] body_force_m_s2")
+                         if dyn["body_force_m_s2"] is not None else None)
+        v0 = case["initial"]["velocity_m_s"]
+        self._v0 = _vector(case, v0, d, "[initial] velocity_m_s") if v0 is not None else None
+
+    def _components_given(self, bc: dict, unit: str, comps: list[str]) -> set[str]:
+        given = {c for c in COMPONENTS if bc.get(f"{c}_{unit}") is not None}
+        bad = given - set(comps)
+        if bad:
+            raise self.case.error(f"{bc['where']}: {', '.join(f'{c}_{unit}' for c in sorted(bad))} does not exist "
+                                  f"here (use {', '.join(f'{c}_{unit}' for c in comps)})")
+        if not given:
+            raise self.case.error(f"{bc['where']}: give at least one of {', '.join(f'{c}_{unit}' for c in comps)}")
+        return given
+
+    def _on_axis(self, nodes_in: np.ndarray) -> np.ndarray:
+        scale = float(np.ptp(self.disc.nodes, axis=0).max())
+        return nodes_in & (np.abs(self.disc.nodes[:, 0]) <= 1e-9 * scale)
+
+    def _platen(self, bc: dict, comps: list[str], fixed_u: np.ndarray, tied: np.ndarray, stride: int) -> None:
+        case, where = self.case, bc["where"]
+        if bc["component"] not in comps:
+            raise case.error(f"{where} component = {bc['component']!r} must be one of {', '.join(comps)}")
+        if (bc["force_N"] is None) == (bc["displacement_m"] is None):
+            raise case.error(f"{where}: give exactly one of force_N and displacement_m")
+        if any(p[0] == bc["name"] for p in self._platens):
+            raise case.error(f"{where} name {bc['name']!r} is used twice")
+        nodes_in = self.regions(bc, True)
+        i = comps.index(bc["component"])
+        if self.disc.kind == "axisymmetric" and i == 0 and self._on_axis(nodes_in).any():
+            raise case.error(f"{where}: a radial platen on nodes of the axis r = 0 (exclude the axis)")
+        dofs = np.flatnonzero(nodes_in) * stride + i
+        if np.any(tied[dofs]):
+            raise case.error(f"{where}: platen {bc['name']!r} shares nodes with another platen")
+        tied[dofs] = True
+        if bc["force_N"] is not None:
+            f = time_value(bc["force_N"], where, case.src)
+            group = TiedGroup(bc["name"], dofs, force=lambda t, f=f: _at(f, t))
+        else:
+            u = time_value(bc["displacement_m"], where, case.src)
+            group = TiedGroup(bc["name"], dofs, displacement=lambda t, u=u: _at(u, t))
+        self.constraints.tie(group)
+        self._platens.append((bc["name"], dofs))
+
+    def build_model(self) -> None:
+        case = self.case
+        self.update = ConstitutiveUpdate(self.material)
+        conduction = case["thermal"]["conduction"] and case["thermal"]["mode"] == "coupled"
+        self.body = CoupledBody(self.bb, self.update, conduction)
+        dyn = case["dynamics"]
+        mass = None
+        if dyn["mode"] == "dynamic":
+            mass = self.body.mass_matrix(self.material.density_kg_m3, lumped=dyn["mass"] == "lumped")
+        self._mass_for_energy = mass if mass is not None else None
+        s = case["solver"]
+        settings = NewtonSettings(tol=s["newton_tol"], max_iterations=s["max_iterations"],
+                                  line_search=s["line_search"])
+        self.problem = CoupledProblem(self.body, self.constraints, self._dead_load, self._fluxes, self._convection,
+                                      mass, settings)
+        t = case["time"]
+        self.control = StepControl(t["dt_s"], t["dt_min_s"], t["dt_max_s"], t["growth"], t["cut"])
+
+    def _dead_load(self, t: float) -> np.ndarray:
+        """Nodal dead forces (N,) on the u dofs at time t: tractions, pressures, body forces, N."""
+        body, disc = self.body, self.disc
+        d = disc.dim
+        out = np.zeros(body.size)
+        if not self._tractions and self._gravity is None:
+            return out
+        density = np.zeros((disc.boundary.qx.shape[0], d))
+        for pts, comps, pressure in self._tractions:
+            if pressure is not None:
+                value, normals = pressure
+                density[pts] -= _at(value, t) * normals[pts]
+            else:
+                for i, c in enumerate(comps):
+                    density[pts, i] += _at(c, t)
+        forces = boundary_load(self.bb, density)  # (n, d)
+        if self._gravity is not None:
+            rho_w = disc.points.weight * self.material.density_kg_m3
+            forces = forces + self.bb.sf.matrix().T @ (rho_w[:, None] * self._gravity[None, :])
+        out[body.u_dofs] = forces
+        return out
+
+    # -- computation ---------------------------------------------------------------------
+    def initial_state(self) -> CoupledState:
+        body, disc = self.body, self.disc
+        store = FieldStore(disc.points.count)
+        T0 = self.case["initial"]["temperature_K"]
+        try:
+            self.update.init_state(store, T0)
+        except ConstitutiveError as exc:
+            raise SolverError(f"initial state: {exc}") from None
+        z = body.join(np.zeros((disc.n_nodes, disc.dim)), np.full(disc.n_nodes, T0))
+        z = z + np.where(self.constraints.prescribed(), self.constraints.offset(0.0) - z, 0.0) \
+            if self.constraints.prescribed().any() else z
+        v = np.zeros(body.size)
+        if self._v0 is not None:
+            vu = np.broadcast_to(self._v0, (disc.n_nodes, disc.dim)).copy()
+            vu[self._fixed_u] = 0.0
+            v[body.u_dofs] = vu
+        state = CoupledState(z, v, np.zeros(body.size), 0.0, store)
+        state.a = self.problem.initial_acceleration(state)
+        self.initial_energy = self.energy_now(state)
+        return state
+
+    def steps(self, start: Step | None = None) -> Iterator[Step]:
+        if start is None:
+            state = self.initial_state()
+            yield Step(0, 0.0, {"state": state, "report": None, "dt": 0.0, "cuts": 0, "terms": None})
+            first, dt = 1, None
+        else:
+            state = start.state["state"]
+            first, dt = start.index + 1, start.state["next_dt"]
+        end = self.case["time"]["end_s"]
+        max_steps = self.case["time"]["max_steps"]
+        for acc in march(self.problem, state, end, self.control, self.locate, first, dt):
+            if acc.index > max_steps:
+                raise SolverError(f"[time] max_steps = {max_steps} reached at t = {acc.state.time_s:.6g} s "
+                                  "(the step size stayed small: see the step cuts in history.csv)")
+            self.check_temperatures(acc)
+            yield Step(acc.index, acc.state.time_s, {"state": acc.state, "report": acc.report, "dt": acc.dt,
+                                                     "cuts": acc.cuts, "terms": acc.terms,
+                                                     "next_dt": acc.next_dt})
+
+    def locate(self, q_index: int) -> str:
+        """Describe the reduced unknown q_index: field, node and reference position."""
+        body = self.body
+        col = self.problem._t.getcol(q_index).tocoo().row
+        if not col.size:
+            return f"unknown {q_index}"
+        dof = int(col[0])
+        node, comp = divmod(dof, body.dofmap.stride)
+        name = "T" if comp == body.dim else f"u_{self.components()[comp]}"
+        x = self.disc.nodes[node]
+        return f"{name} of node {node}, X = ({', '.join(f'{v:.4g}' for v in x)}) m"
+
+    def check_temperatures(self, acc) -> None:
+        T = acc.terms.T
+        melt = self.material.melting_temperature_K()
+        hot = float(T.max())
+        if hot >= melt:
+            i = int(np.argmax(T))
+            x = self.disc.points.x[i]
+            raise SolverError(f"at t = {acc.state.time_s:.6g} s the material point at X = ("
+                              f"{', '.join(f'{v:.4g}' for v in x)}) m reached {hot:.1f} K, at or above the "
+                              f"melting temperature {melt:g} K: the model does not hold there")
+
+
+def _at(value: Any, t: float) -> float:
+    """A number or a TimeFunction at time t (s)."""
+    return float(value(t)) if callable(value) else float(value)

@@ -1,0 +1,289 @@
+"""Outputs and checkpoints of the ``thermomechanical`` analysis (docs/outputs.md).
+
+History (one row per accepted step): ``step``, ``dt_s``, ``newton_iterations``,
+``step_cuts``, ``residual_mechanical``, ``residual_thermal`` (final scaled Newton norms),
+``T_max_K``, ``T_min_K``, ``eq_plastic_strain_max``, ``von_mises_max_Pa``, the energy
+terms (J) ``kinetic_J``, ``external_work_J``, ``internal_energy_change_J``, ``heat_in_J``,
+``heat_out_J``, ``plastic_work_J``, ``dissipated_J``, ``energy_residual_J``, then per
+probe ``u_<c>_m:<probe>`` and ``T_K:<probe>``, per platen ``platen_u_m:<name>`` and
+``platen_force_N:<name>``.
+
+Frames: the deformed configuration (node coordinates ``X + u``), with node fields
+``u_m``, ``T_K``, ``velocity_m_s``, ``eq_plastic_strain``, ``von_mises_Pa``,
+``pressure_Pa``, ``plastic_power_W_m3`` (the last four averaged from the points) and
+point fields ``T_K``, ``eq_plastic_strain``, ``von_mises_Pa``, ``pressure_Pa``,
+``plastic_power_W_m3``, ``stress_Pa`` (Cauchy), ``reference_position_m``.
+
+The energy balance (first law over the run) is ``kinetic + internal energy change =
+external work + heat in - heat out``; the internal energy is ``sum_p w_p (W + T rho0
+eta)`` (Helmholtz free energy plus T times entropy), split for the report into the
+stored elastic (Hencky) energy, the stored plastic energy (plastic work minus the heat
+released) and the rest (thermal). SI units.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from lmesim.analyses.base import CheckpointValue, Step
+from lmesim.analyses.common import MeshAnalysis, nodal_average
+from lmesim.core.errors import InputError
+from lmesim.core.fields import FieldStore
+from lmesim.core.outputs import FieldFrame, PlotRequest
+from lmesim.materials.state import STATE_FIELDS
+from lmesim.solvers.coupled import ENERGY_KEYS, CoupledState
+
+ENERGY_COLUMNS = ("kinetic_J", "external_work_J", "internal_energy_change_J", "heat_in_J", "heat_out_J",
+                  "plastic_work_J", "dissipated_J", "energy_residual_J")
+#: frames written over a run when [output] field_every is not given
+DEFAULT_FRAMES = 20
+
+
+def hencky_energy(F: np.ndarray, Fp: np.ndarray, mu: float, kappa: float) -> np.ndarray:
+    """Stored elastic energy ``mu |dev e|^2 + kappa/2 (tr e)^2`` (m,) J/m^3 with ``e = 1/2 log(Fe^T Fe)``."""
+    Fe = F @ np.linalg.inv(Fp)
+    lam = np.linalg.eigvalsh(np.einsum("mki,mkj->mij", Fe, Fe))
+    eps = 0.5 * np.log(np.maximum(lam, 1e-300))
+    tr = eps.sum(axis=1)
+    dev = eps - tr[:, None] / 3.0
+    return mu * (dev**2).sum(axis=1) + 0.5 * kappa * tr**2
+
+
+def cauchy(P: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Cauchy stress (m, 3, 3) Pa from P (m, 3, 3) and F (m, 3, 3)."""
+    return np.einsum("miJ,mkJ->mik", P, F) / np.linalg.det(F)[:, None, None]
+
+
+def von_mises(sigma: np.ndarray) -> np.ndarray:
+    """von Mises stress (m,) Pa of stresses (m, 3, 3)."""
+    dev = sigma - np.trace(sigma, axis1=1, axis2=2)[:, None, None] * np.eye(3) / 3.0
+    return np.sqrt(1.5 * np.einsum("mij,mij->m", dev, dev))
+
+
+class CoupledOutputs(MeshAnalysis):
+    """History, frames, metrics, plots, energy balance and checkpoints of the coupled analysis."""
+
+    initial_energy: dict[str, float]
+
+    # -- energy --------------------------------------------------------------------------
+    def energy_now(self, state: CoupledState) -> dict[str, float]:
+        """Kinetic, internal and stored elastic energy (J) of a state."""
+        w = self.disc.points.weight
+        st = state.store
+        internal = float(np.dot(w, st["free_energy"] + st["T_prev"] * st["rho_eta"]))
+        kinetic = 0.5 * float(state.v @ (self.problem.mass @ state.v)) if self.problem.dynamic else 0.0
+        F = st["F_prev"]
+        elastic = float(np.dot(w, hencky_energy(F, st["Fp"], self.material.shear_modulus_Pa,
+                                                self.material.bulk_modulus_Pa)))
+        return {"kinetic_J": kinetic, "internal_J": internal, "stored_elastic_J": elastic}
+
+    def energy_balance(self, state: CoupledState) -> dict[str, float]:
+        """The run's energy balance (J) and its relative residual."""
+        now = self.energy_now(state)
+        e0 = self.initial_energy
+        acc = {k: state.energy.get(k, 0.0) for k in ENERGY_KEYS}
+        d_kin = now["kinetic_J"] - e0["kinetic_J"]
+        d_int = now["internal_J"] - e0["internal_J"]
+        stored_plastic = acc["plastic_work_J"] - acc["dissipated_J"]
+        residual = d_kin + d_int - acc["external_work_J"] - acc["heat_in_J"] + acc["heat_out_J"]
+        scale = max(abs(acc["external_work_J"]), acc["heat_in_J"], acc["heat_out_J"], abs(d_kin), abs(d_int),
+                    abs(e0["kinetic_J"]), 1e-300)
+        return {"external_work_J": acc["external_work_J"], "initial_kinetic_J": e0["kinetic_J"],
+                "kinetic_J": now["kinetic_J"], "stored_elastic_J": now["stored_elastic_J"],
+                "stored_plastic_J": stored_plastic, "plastic_work_J": acc["plastic_work_J"],
+                "dissipated_J": acc["dissipated_J"], "heat_in_J": acc["heat_in_J"], "heat_out_J": acc["heat_out_J"],
+                "internal_energy_change_J": d_int,
+                "thermal_J": d_int - now["stored_elastic_J"] + e0["stored_elastic_J"] - stored_plastic,
+                "residual_J": residual, "relative_residual": abs(residual) / scale}
+
+    # -- point quantities ----------------------------------------------------------------
+    def point_values(self, step: Step) -> dict[str, np.ndarray]:
+        s = step.state
+        st: CoupledState = s["state"]
+        terms = s["terms"]
+        if terms is None:  # the initial state: unstressed
+            m = self.disc.points.count
+            sig = np.zeros((m, 3, 3))
+            T = st.store["T_prev"]
+            power = np.zeros(m)
+        else:
+            sig = cauchy(terms.update.P, terms.F)
+            T = terms.T
+            power = terms.update.plastic_work / max(s["dt"], 1e-300)
+        return {"T_K": T, "eq_plastic_strain": st.store["p"], "von_mises_Pa": von_mises(sig),
+                "pressure_Pa": -np.trace(sig, axis1=1, axis2=2) / 3.0, "plastic_power_W_m3": power,
+                "stress_Pa": sig}
+
+    def _nodal(self, st: CoupledState) -> tuple[np.ndarray, np.ndarray]:
+        u, T = self.body.split(st.z)
+        return self.node_sf.interpolate(u), self.node_sf.interpolate(T)
+
+    # -- history -------------------------------------------------------------------------
+    def history_columns(self) -> list[str]:
+        comps = self.components()
+        probes = [p["name"] for p in self.case.probes]
+        platens = [bc["name"] for bc in self.case.bcs if bc["type"] == "rigid_platen"]
+        return (["step", "dt_s", "newton_iterations", "step_cuts", "residual_mechanical", "residual_thermal",
+                 "T_max_K", "T_min_K", "eq_plastic_strain_max", "von_mises_max_Pa", *ENERGY_COLUMNS]
+                + [f"u_{c}_m:{p}" for p in probes for c in comps] + [f"T_K:{p}" for p in probes]
+                + [f"{q}:{n}" for n in platens for q in ("platen_u_m", "platen_force_N")])
+
+    def history_row(self, step: Step) -> list[float]:
+        s = step.state
+        st: CoupledState = s["state"]
+        report = s["report"]
+        pv = self.point_values(step)
+        eb = self.energy_balance(st)
+        res = report.history[-1] if report is not None else (0.0, 0.0)
+        row = [float(step.index), s["dt"], float(report.iterations if report else 0), float(s["cuts"]), *res,
+               float(pv["T_K"].max()), float(pv["T_K"].min()), float(pv["eq_plastic_strain"].max()),
+               float(pv["von_mises_Pa"].max()), eb["kinetic_J"], eb["external_work_J"],
+               eb["internal_energy_change_J"], eb["heat_in_J"], eb["heat_out_J"], eb["plastic_work_J"],
+               eb["dissipated_J"], eb["residual_J"]]
+        if self.probe_sf is not None:
+            u, T = self.body.split(st.z)
+            row += self.probe_sf.interpolate(u).ravel().tolist() + self.probe_sf.interpolate(T).tolist()
+        for _name, dofs in self._platens:
+            row += [float(st.z[dofs].mean()), float(st.reaction[dofs].sum()) if st.reaction is not None else 0.0]
+        return row
+
+    # -- frames --------------------------------------------------------------------------
+    def frame_due(self, step: Step) -> bool:
+        every = self.case["output"]["field_every"]
+        if every:
+            return step.index % every == 0 or self._is_last(step)
+        period = self.case["time"]["end_s"] / DEFAULT_FRAMES
+        before = step.time_s - step.state["dt"]
+        return step.index == 0 or np.floor(step.time_s / period + 1e-9) > np.floor(before / period + 1e-9) \
+            or self._is_last(step)
+
+    def _is_last(self, step: Step) -> bool:
+        return step.time_s >= self.case["time"]["end_s"] * (1 - 1e-12)
+
+    def frame(self, step: Step) -> FieldFrame:
+        st: CoupledState = step.state["state"]
+        disc = self.disc
+        pv = self.point_values(step)
+        u_nodes, T_nodes = self._nodal(st)
+        v_nodes = self.node_sf.interpolate(self.body.split(st.v)[0])
+        u_pts = self.bb.sf.interpolate(self.body.split(st.z)[0])
+        node_data = {"u_m": u_nodes, "T_K": T_nodes, "velocity_m_s": v_nodes}
+        for name in ("eq_plastic_strain", "von_mises_Pa", "pressure_Pa", "plastic_power_W_m3"):
+            node_data[name] = nodal_average(disc, pv[name])
+        point_data = {k: v for k, v in pv.items()}
+        point_data["reference_position_m"] = disc.points.x
+        point_data["weight_m3"] = disc.points.weight
+        return FieldFrame(step.time_s, disc.points.x + u_pts, point_data, disc.nodes + u_nodes, disc.simplices,
+                          node_data)
+
+    # -- metrics -------------------------------------------------------------------------
+    def metrics(self, last: Step | None) -> dict[str, float]:
+        if last is None:
+            return {}
+        st: CoupledState = last.state["state"]
+        pv = self.point_values(last)
+        u_nodes, _ = self._nodal(st)
+        x = self.disc.nodes + u_nodes
+        out = {"final_time_s": float(last.time_s), "max_eq_plastic_strain": float(pv["eq_plastic_strain"].max()),
+               "max_von_mises_MPa": float(pv["von_mises_Pa"].max() / 1e6),
+               "max_temperature_K": float(pv["T_K"].max()), "min_temperature_K": float(pv["T_K"].min()),
+               "energy_relative_residual": self.energy_balance(st)["relative_residual"]}
+        if self.disc.kind == "axisymmetric":
+            X = self.disc.nodes
+            out["final_length_mm"] = float((x[:, 1].max() - x[:, 1].min()) * 1e3)
+            face = self._impact_face()
+            out["mushroom_radius_mm"] = float(x[face, 0].max() * 1e3)
+            outer = np.abs(X[:, 0] - X[:, 0].max()) <= 1e-9 * np.ptp(X, axis=0).max()
+            out["neck_radius_mm"] = float(x[outer, 0].min() * 1e3)
+        for name, dofs in self._platens:
+            out[f"platen_u_m:{name}"] = float(st.z[dofs].mean())
+            out[f"platen_force_N:{name}"] = float(st.reaction[dofs].sum()) if st.reaction is not None else 0.0
+        return out
+
+    def _impact_face(self) -> np.ndarray:
+        from lmesim.geometry.regions import node_mask
+
+        try:
+            return node_mask(self.disc, self.case["shape"]["impact_face"])
+        except InputError as exc:
+            raise self.case.error(f"[shape] impact_face: {exc}") from None
+
+    def summary_info(self) -> dict[str, Any]:
+        info = super().summary_info()
+        info.update(n_unknowns=int(self.body.size), mode=self.case["dynamics"]["mode"],
+                    thermal=self.case["thermal"]["mode"], heating=self.material.heating)
+        last = getattr(self, "_last_state", None)
+        if last is not None:
+            info["energy_balance"] = self.energy_balance(last)
+        return info
+
+    # -- plots ---------------------------------------------------------------------------
+    def plots(self, history: Any, last: Step | None) -> list[PlotRequest]:
+        out: list[PlotRequest] = []
+        if last is None:
+            return out
+        self._last_state = last.state["state"]
+        cols = ["time_s", *self.history_columns()]
+        if len(history) > 1:
+            sel = [0] + [cols.index(c) for c in ENERGY_COLUMNS]
+            out.append(PlotRequest("energy.png", "history", {
+                "columns": [cols[j] for j in sel], "history": np.asarray(history)[:, sel], "ylabel": "energy [J]",
+                "title": f"{self.case.name}: energy balance"}))
+        if self.disc.dim == 2:
+            st = last.state["state"]
+            pv = self.point_values(last)
+            u_nodes, _ = self._nodal(st)
+            for fname, key, lab in (("temperature.png", "T_K", "T [K]"),
+                                    ("plastic_strain.png", "eq_plastic_strain", "equivalent plastic strain")):
+                out.append(PlotRequest(fname, "field", {
+                    "nodes": self.disc.nodes, "simplices": self.disc.simplices,
+                    "values": nodal_average(self.disc, pv[key]), "label": lab,
+                    "title": f"{self.case.name}: {lab} at t = {last.time_s:.4g} s (deformed)",
+                    "displaced": self.disc.nodes + u_nodes, "axis_names": self.axis_names()}))
+        return out
+
+    # -- checkpoints ---------------------------------------------------------------------
+    def checkpoint_state(self, step: Step) -> dict[str, CheckpointValue]:
+        st: CoupledState = step.state["state"]
+        out: dict[str, CheckpointValue] = {"z": st.z, "v": st.v, "a": st.a, "step": int(step.index),
+                                           "time_s": float(step.time_s), "dt_s": float(step.state["dt"]),
+                                           "next_dt_s": float(step.state.get("next_dt") or self.control.dt_initial)}
+        for name in STATE_FIELDS:
+            out[f"mp_{name}"] = st.store[name]
+        for k, v in st.energy.items():
+            out[f"energy_{k}"] = float(v)
+        for k, v in self.initial_energy.items():
+            out[f"initial_{k}"] = float(v)
+        if st.boundary_force is not None:
+            out["boundary_force"] = st.boundary_force
+            out["reaction"] = st.reaction
+        return out
+
+    def restore(self, state: dict[str, CheckpointValue]) -> Step:
+        n, m = self.body.size, self.disc.points.count
+
+        def array(name: str, shape: tuple[int, ...]) -> np.ndarray:
+            a = state.get(name)
+            if not isinstance(a, np.ndarray) or a.shape != shape or not np.all(np.isfinite(a)):
+                raise InputError(f"checkpoint of {self.case.name}: {name} is missing or not {shape} finite "
+                                 "values: run without --restart")
+            return np.array(a, dtype=float)
+
+        store = FieldStore(m)
+        shapes = {"Fp": (m, 3, 3), "F_prev": (m, 3, 3)}
+        for name in STATE_FIELDS:
+            store.add(name, array(f"mp_{name}", shapes.get(name, (m,))))
+        energy = {k: float(state.get(f"energy_{k}", 0.0)) for k in ENERGY_KEYS}
+        st = CoupledState(array("z", (n,)), array("v", (n,)), array("a", (n,)), float(state["time_s"]), store,
+                          energy)
+        if "boundary_force" in state:
+            st.boundary_force = array("boundary_force", (n,))
+            st.reaction = array("reaction", (n,))
+        self.initial_energy = {k: float(state[f"initial_{k}"]) for k in ("kinetic_J", "internal_J",
+                                                                         "stored_elastic_J")}
+        terms = self.problem.body.evaluate(store, st.z, max(float(state["dt_s"]), 1e-300), None, tangent=False) \
+            if int(state["step"]) > 0 else None
+        return Step(int(state["step"]), st.time_s, {"state": st, "report": None, "dt": float(state["dt_s"]),
+                                                    "cuts": 0, "terms": terms, "next_dt": float(state["next_dt_s"])})

@@ -1,0 +1,268 @@
+"""The coupled solver against closed forms typed from the sources.
+
+* free thermal expansion of a heated bar: stretch exp(alpha dT) (Hencky: log strain
+  alpha dT, exactly), zero stress;
+* the same bar clamped on every side: sigma = -E alpha dT / (1 - 2 nu), exactly (J = 1);
+  clamped at the ends only: sigma_zz = -E alpha dT (small strain; the Hencky value exactly);
+* the thermoelastic (Kelvin) effect of an adiabatic elastic bar: dT = -alpha T0 sigma / (rho c),
+  and the model's exact isentrope rho c log(T / T0) = -3 kappa alpha log J;
+* the conduction plate with the mechanics held: the coupled thermal equation (the heat
+  equation in entropy form) converges to the linear solver's result at first order in dt.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from lmesim.app.runner import prepare
+from lmesim.io.case import load_case
+
+E, NU, RHO, C, K, ALPHA, T0 = 200e9, 0.3, 7850.0, 500.0, 50.0, 1.2e-5, 293.15
+KAPPA = E / (3 * (1 - 2 * NU))
+MU = E / (2 * (1 + NU))
+
+MATERIAL = f"""
+[material]
+name = "elastic steel"
+density_kg_m3 = {RHO}
+young_Pa = {E}
+poisson = {NU}
+conductivity_W_mK = {K}
+heat_capacity_J_kgK = {C}
+expansion_1_K = {{alpha}}
+
+[[material.flow_stress]]
+model = "linear"
+yield_stress_Pa = 1e12
+hardening_modulus_Pa = 0.0
+"""
+
+
+def _run(tmp_path, body: str, alpha: float = ALPHA):
+    path = tmp_path / "case.toml"
+    path.write_text(body + MATERIAL.format(alpha=alpha))
+    analysis = prepare(load_case(path))
+    steps = list(analysis.steps())
+    return analysis, steps
+
+
+BAR = """
+[case]
+name = "bar"
+analysis = "thermomechanical"
+
+[geometry]
+shape = "rz_section"
+r_outer_m = 0.01
+length_m = 0.04
+divisions = [3, 6]
+perturbation = 0.2
+points_per_simplex = 1
+
+[time]
+end_s = 1.0
+dt_s = 1.0
+"""
+
+
+def _points(analysis, step):
+    return analysis.point_values(step)
+
+
+def test_free_thermal_expansion_is_exp_alpha_dT_and_stress_free(tmp_path):
+    dT = 100.0
+    a, steps = _run(tmp_path, BAR + f"""
+[[bc]]
+type = "temperature"
+region = "all"
+value_K = {T0 + dT}
+
+[[bc]]
+type = "displacement"
+region = "z_min"
+z_m = 0.0
+""")
+    last = steps[-1]
+    u, T = a.body.split(last.state["state"].z)
+    stretch = math.exp(ALPHA * dT)
+    X = a.disc.nodes
+    expected = X * (stretch - 1.0)
+    np.testing.assert_allclose(u, expected, atol=1e-9 * np.abs(expected).max())
+    pv = _points(a, last)
+    assert pv["von_mises_Pa"].max() < 1e-6 * E * ALPHA * dT
+    assert np.abs(pv["pressure_Pa"]).max() < 1e-6 * E * ALPHA * dT
+
+
+def test_fully_clamped_bar_has_the_hydrostatic_thermal_stress(tmp_path):
+    dT = 100.0
+    a, steps = _run(tmp_path, BAR + f"""
+[[bc]]
+type = "temperature"
+region = "all"
+value_K = {T0 + dT}
+
+[[bc]]
+type = "displacement"
+region = "all"
+r_m = 0.0
+z_m = 0.0
+""".replace('region = "all"\nr_m', 'region = "r_max"\nr_m') + """
+[[bc]]
+type = "displacement"
+region = "z_min"
+z_m = 0.0
+
+[[bc]]
+type = "displacement"
+region = "z_max"
+z_m = 0.0
+""")
+    sig = _points(a, steps[-1])["stress_Pa"]
+    expected = -E * ALPHA * dT / (1 - 2 * NU)
+    for i in range(3):
+        np.testing.assert_allclose(sig[:, i, i], expected, rtol=1e-9)
+
+
+def test_bar_clamped_at_its_ends_has_the_uniaxial_thermal_stress(tmp_path):
+    dT = 10.0
+    a, steps = _run(tmp_path, BAR + f"""
+[[bc]]
+type = "temperature"
+region = "all"
+value_K = {T0 + dT}
+
+[[bc]]
+type = "displacement"
+region = "z_min"
+z_m = 0.0
+
+[[bc]]
+type = "displacement"
+region = "z_max"
+z_m = 0.0
+""")
+    sig = _points(a, steps[-1])["stress_Pa"]
+    # small strain: -E alpha dT, up to the Cauchy/Kirchhoff factor 1/J = 1 - 2 (1 + nu) alpha dT / 3 ... (3e-4
+    # here); the Hencky solution (e_rr = e_tt = e, e_zz = 0, tau_rr = 0) exactly
+    np.testing.assert_allclose(sig[:, 1, 1], -E * ALPHA * dT, rtol=1e-3)
+    e = 3 * KAPPA * ALPHA * dT / (2 * MU / 3 + 2 * KAPPA)
+    tau_zz = 2 * MU * (-2 * e / 3) + KAPPA * (2 * e - 3 * ALPHA * dT)
+    np.testing.assert_allclose(sig[:, 1, 1], tau_zz / math.exp(2 * e), rtol=1e-8)
+    assert np.abs(sig[:, 0, 0]).max() < 1e-8 * E * ALPHA * dT
+
+
+def test_adiabatic_elastic_bar_cools_when_stretched_by_the_kelvin_amount(tmp_path):
+    stretch = 1e-4
+    a, steps = _run(tmp_path, BAR + f"""
+[thermal]
+conduction = false
+
+[[bc]]
+type = "displacement"
+region = "z_min"
+z_m = 0.0
+
+[[bc]]
+type = "displacement"
+region = "z_max"
+z_m = {stretch * 0.04}
+""")
+    pv = _points(a, steps[-1])
+    sigma = pv["stress_Pa"][:, 1, 1]
+    T = pv["T_K"]
+    assert sigma.min() > 0  # in tension
+    # Thomson (Kelvin): dT = -alpha T0 sigma / (rho c_p) for an adiabatic uniaxial stress, with the heat
+    # capacity at constant stress c_p = c_v + 9 kappa alpha^2 T0 / rho (the model's c is c_v, at constant
+    # strain; here c_p exceeds it by 1.6 %)
+    c_p = C + 9 * KAPPA * ALPHA**2 * T0 / RHO
+    kelvin = -ALPHA * T0 * sigma / (RHO * c_p)
+    np.testing.assert_allclose(T - T0, kelvin, rtol=1e-3)
+    J = np.linalg.det(steps[-1].state["terms"].F)
+    np.testing.assert_allclose(T, T0 * np.exp(-3 * KAPPA * ALPHA * np.log(J) / (RHO * C)), rtol=1e-10)
+
+
+def test_a_wrong_expansion_sign_fails_the_kelvin_check(tmp_path):
+    """The Kelvin check can fail: with alpha < 0 the bar warms instead."""
+    a, steps = _run(tmp_path, BAR + """
+[thermal]
+conduction = false
+
+[[bc]]
+type = "displacement"
+region = "z_min"
+z_m = 0.0
+
+[[bc]]
+type = "displacement"
+region = "z_max"
+z_m = 4e-6
+""", alpha=-ALPHA)
+    pv = _points(a, steps[-1])
+    kelvin = -ALPHA * T0 * pv["stress_Pa"][:, 1, 1] / (RHO * (C + 9 * KAPPA * ALPHA**2 * T0 / RHO))
+    assert not np.allclose(pv["T_K"] - T0, kelvin, rtol=0.5)
+
+
+PLATE = """
+[case]
+name = "plate"
+analysis = "{analysis}"
+
+[geometry]
+shape = "rectangle"
+size_m = [0.3, 0.1]
+divisions = [12, 2]
+points_per_simplex = 3
+
+[time]
+end_s = 3600.0
+dt_s = {dt}
+
+[initial]
+temperature_K = 293.15
+
+[[bc]]
+type = "temperature"
+region = "x_min"
+value_K = 393.15
+
+[[probe]]
+name = "middle"
+point = [0.15, 0.05]
+"""
+
+HELD = """
+[[bc]]
+type = "displacement"
+region = "all"
+x_m = 0.0
+y_m = 0.0
+"""
+
+
+def _probe_temperature(tmp_path, analysis_name, dt, extra=""):
+    text = PLATE.format(analysis=analysis_name, dt=dt) + extra
+    if analysis_name == "thermal_transient":
+        text += f"\n[material]\ndensity_kg_m3 = {RHO}\nconductivity_W_mK = {K}\nheat_capacity_J_kgK = {C}\n"
+        path = tmp_path / f"{analysis_name}_{dt}.toml"
+        path.write_text(text)
+        a = prepare(load_case(path))
+        last = list(a.steps())[-1]
+        return float(a.probe_sf.interpolate(last.state)[0])
+    path = tmp_path / f"{analysis_name}_{dt}.toml"
+    path.write_text(text + MATERIAL.format(alpha=0.0))
+    a = prepare(load_case(path))
+    last = list(a.steps())[-1]
+    return float(a.probe_sf.interpolate(a.body.split(last.state["state"].z)[1])[0])
+
+
+@pytest.mark.slow
+def test_conduction_through_the_coupled_solver_converges_to_the_linear_solver(tmp_path):
+    diffs = []
+    for dt in (600.0, 300.0):
+        linear = _probe_temperature(tmp_path, "thermal_transient", dt)
+        coupled = _probe_temperature(tmp_path, "thermomechanical", dt, HELD)
+        diffs.append(abs(coupled - linear))
+    rise = 100.0
+    assert diffs[1] < 0.01 * rise
+    assert 1.5 < diffs[0] / diffs[1] < 2.7  # first order in dt: the entropy form's log(T/T_n) vs T - T_n
