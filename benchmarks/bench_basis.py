@@ -13,6 +13,8 @@ reports the largest difference of the values and gradients.
 import os
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+# idle OpenBLAS threads would spin on the other core and count in the process CPU time
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
 import logging  # noqa: E402
@@ -98,12 +100,16 @@ def bench(dim: int, target_points: int, gamma: float, repeat: int, reference: bo
         # Points where the reference kernel alone failed (slivers) are retried by evaluate
         # from the barycentric multiplier: compare the others.
         row["reference_failed"] = int(np.count_nonzero(status))
+        row["diff_values"] = row["diff_grads"] = np.nan
         if same:
-            ok = status[rows[o_ref]] == 0
-            row["max_diff"] = max(np.abs(vals[o_ref] - sf.values[o_new])[ok].max(),
-                                  (np.abs(grads[o_ref] - sf.grads[o_new]) * h[rows[o_ref], None])[ok].max())
-        else:
-            row["max_diff"] = np.nan
+            r_ref = rows[o_ref]
+            ok = status[r_ref] == 0
+            row["diff_values"] = float(np.abs(vals[o_ref] - sf.values[o_new])[ok].max())
+            # gradients relative to the point's largest (they scale like 1/h)
+            peak = np.zeros(m)
+            np.maximum.at(peak, r_ref[ok], np.abs(grads[o_ref][ok]).max(axis=1))
+            dg = np.abs(grads[o_ref] - sf.grads[o_new])[ok].max(axis=1) / peak[r_ref[ok]]
+            row["diff_grads"] = float(dg.max())
     return row
 
 
@@ -121,8 +127,8 @@ def main() -> None:
     head = ("| dim | gamma | material points | nodes | mean neighbours | Newton its | search [s] | LME [s] | "
             "LME pts/s | search+LME [s] | search+LME pts/s | search+LME pts/s (CPU time) | warm-start pts/s (its) |")
     if args.reference:
-        head += (" previous path pts/s (CPU time) | speed-up (CPU time) | same sets | max diff (values, h grads) | "
-                 "retried |")
+        head += (" previous path pts/s (CPU time) | speed-up (CPU time) | same sets | max diff values | "
+                 "max diff grads (rel.) | retried |")
     log.info(head)
     log.info("|" + "---|" * (head.count("|") - 1))
     for dim in args.dims:
@@ -135,7 +141,7 @@ def main() -> None:
             if args.reference:
                 line += (f" {r['reference_rate']:,.0f} ({r['reference_cpu_rate']:,.0f}) | "
                          f"{r['total_cpu_rate'] / r['reference_cpu_rate']:.1f} | {r['same_sets']} | "
-                         f"{r['max_diff']:.1e} | {r['reference_failed']} |")
+                         f"{r['diff_values']:.1e} | {r['diff_grads']:.1e} | {r['reference_failed']} |")
             log.info(line)
 
 

@@ -50,7 +50,8 @@ __all__ = ["STATUS_NOT_CONVERGED", "STATUS_OK", "STATUS_SINGULAR", "STATUS_TOO_F
 _PIVOT_MIN = 1e-300
 #: Points per scratch allocation of :func:`lme_evaluate`.
 _CHUNK = 256
-#: Reassociation lets LLVM vectorise the moment sums (round-off changes only, ~1e-16).
+#: Reassociation lets LLVM vectorise the moment sums, contraction fuses multiply-adds
+#: (in the exp polynomial too: 10 % of the kernel); round-off changes only, ~1e-16.
 _SUM_MATH = {"reassoc", "contract"}
 
 
@@ -60,7 +61,7 @@ def _stop(rnorm, prev_rnorm, tol):  # pragma: no cover - compiled
     return rnorm < tol or (rnorm < 1e3 * tol and rnorm > 0.5 * prev_rnorm)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def _shifted_weights(values, k):  # pragma: no cover - compiled
     """values[a] <- exp(values[a] - max values) (all <= 1: no overflow, Z >= 1)."""
     # four partial maxima: no serial dependence of one compare on the previous one
