@@ -202,9 +202,13 @@ class CoupledProblem:
             hs = max(terms.heat_scale, body.heat_floor)
             return Evaluation(rq, tangent, self._q_mech, self._q_heat, fs, hs, payload=(z, terms, r, (q_in, q_out)))
 
-        if guess is None:  # extrapolate the motion of the last step (quasi-static: v is (z_n - z_n-1) / dt);
-            # not the acceleration: at an impact it is a spike and sends the guess away
-            guess = z_n + dt * state.v
+        if guess is None:
+            # quasi-static: extrapolate the last step's motion (v = (z_n - z_n-1) / dt; 2 Newton
+            # iterations instead of 7-25 on the tension test). Dynamic: start from z_n; the
+            # Newmark velocity and acceleration oscillate after an impact and an extrapolation
+            # with them costs more iterations and smaller steps (Taylor bar: 25 % more
+            # iterations for 30 % less simulated time over 40 steps)
+            guess = z_n if self.dynamic else z_n + dt * state.v
         q0 = self.reduce(guess)
         q, ev, report = newton(evaluate, q0, self.newton_settings, self.solver, what=f"step to t = {t1:.6g} s")
         z1, terms, r, (q_in, q_out) = ev.payload
