@@ -1,6 +1,7 @@
 """Linear solvers: SuperLU against pyamg smoothed aggregation + CG, thermal and elastic, 2D.
 
-Run: ``.venv/bin/python benchmarks/bench_solvers.py [--sizes 10000 100000 1000000]``.
+Run: ``.venv/bin/python benchmarks/bench_solvers.py [--sizes 10000 100000 1000000]
+[--physics thermal elastic] [--solvers superlu amg] [--repeat 3]``.
 
 Problems: the unit square, nodes on a grid perturbed by 0.2 spacing, Delaunay, 3 material
 points per triangle, gamma 1.8, symmetric gradient correction; conductivity 46 W/(m K) or
@@ -15,7 +16,7 @@ right-hand side, through :func:`~lmesim.solvers.linear.checked_solve`), the peak
 memory above the memory before the setup (Linux ``VmHWM`` after resetting it through
 ``/proc/self/clear_refs``; ``ru_maxrss`` elsewhere, an upper bound), the relative
 residual ``|A x - b|_inf / (|A|_inf |x|_inf + |b|_inf)`` and, for AMG, the CG iterations.
-Best of ``--repeat`` runs (1 for a run that takes over 30 s). SuperLU is skipped above
+Best of ``--repeat`` runs (1 for a run over 30 s, unless ``--repeat`` is above 3). SuperLU is skipped above
 ``--direct-max-unknowns`` (its fill would not fit the machine: the 1e6 elastic system).
 """
 
@@ -107,11 +108,14 @@ def _run(solver, reduced: sp.csr_matrix, b: np.ndarray, near_null) -> dict:
     return out
 
 
-def bench(points: int, cache: Path, repeat: int, direct_max: int) -> list[dict]:
+def bench(points: int, cache: Path, repeat: int, direct_max: int, physics_names: list[str],
+          solver_names: list[str]) -> list[dict]:
     nodes, k, ke, build = _matrices(points, cache)
     n = int(round(np.sqrt(points / 6)))
     rows = []
     for physics, a, d in (("thermal", k, 1), ("elastic", ke, 2)):
+        if physics not in physics_names:
+            continue
         fixed = np.flatnonzero(np.repeat(nodes[:, 0] < 1e-12, d))
         c = Constraints(a.shape[0])
         c.fix(fixed, 0.0)
@@ -123,14 +127,14 @@ def bench(points: int, cache: Path, repeat: int, direct_max: int) -> list[dict]:
         auto = make_solver("auto", reduced.shape[0]).name
         results = {}
         for name, solver, nn in (("superlu", DirectSolver(), None), ("amg", AMGSolver(), near_null)):
-            if name == "superlu" and reduced.shape[0] > direct_max:
+            if name not in solver_names or (name == "superlu" and reduced.shape[0] > direct_max):
                 continue
             best = None
             for i in range(repeat):
                 r = _run(solver, reduced, b, nn)
                 if best is None or r["setup"] + r["solve"] < best["setup"] + best["solve"]:
                     best = r
-                if i == 0 and r["setup"] + r["solve"] > 30.0:
+                if i == 0 and r["setup"] + r["solve"] > 30.0 and repeat <= 3:
                     break
             results[name] = best
         x_ref = results.get("superlu", {}).get("x")
@@ -149,6 +153,8 @@ def main() -> None:
                     help="target numbers of material points")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--direct-max-unknowns", type=int, default=200_000)
+    ap.add_argument("--physics", nargs="+", default=["thermal", "elastic"], choices=["thermal", "elastic"])
+    ap.add_argument("--solvers", nargs="+", default=["superlu", "amg"], choices=["superlu", "amg"])
     ap.add_argument("--cache", type=Path, default=Path("/tmp/lmesim_bench_solvers"))
     args = ap.parse_args()
     print(f"# {platform.machine()} {platform.processor()}, {os.cpu_count()} cores, Python "
@@ -157,7 +163,7 @@ def main() -> None:
           "peak memory [GiB] | residual | CG its | vs SuperLU | auto picks |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for size in args.sizes:
-        for r in bench(size, args.cache, args.repeat, args.direct_max_unknowns):
+        for r in bench(size, args.cache, args.repeat, args.direct_max_unknowns, args.physics, args.solvers):
             its = "" if r["its"] is None else str(r["its"])
             diff = "" if np.isnan(r["diff"]) else f"{r['diff']:.1e}"
             print(f"| {r['points']:,} | {r['physics']} | {r['unknowns']:,} | {r['nnz']:,} | {r['solver']} | "

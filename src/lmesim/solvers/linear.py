@@ -94,8 +94,9 @@ AMG_MAX_ITERATIONS = 500
 AMG_MAX_COARSE = 500
 
 #: ``"auto"`` picks AMG from this many unknowns (of the reduced system) on, SuperLU below:
-#: the measured crossover of setup + one solve (docs/performance.md, "Linear solvers").
-AUTO_AMG_MIN_UNKNOWNS = 10_000
+#: the measured crossover of setup + one solve, 5e3-1.7e4 unknowns for conduction and
+#: 1e4-3.4e4 for elasticity (docs/performance.md, "Linear solvers").
+AUTO_AMG_MIN_UNKNOWNS = 20_000
 
 #: The same for a matrix solved many times (the step matrix of a transient): a SuperLU solve
 #: costs 3-20x less than an AMG-CG one at 1.7e4 unknowns, so direct stays cheaper until its
