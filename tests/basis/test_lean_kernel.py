@@ -55,7 +55,7 @@ def _compare(points, h, gamma, nodes, offsets, indices, lam0, tol=1e-14, max_ite
     np.maximum.at(peak, rows, np.abs(scaled_ref).max(axis=1))
     y = (points[rows] - nodes[indices]) / h[rows, None]
     cond = _jacobian_condition(v_ref, y, offsets)
-    cond[~np.isfinite(cond)] = 1e300  # failed points (not compared)
+    cond[~np.isfinite(cond)] = 1.0  # singular J: failed points, not compared
     allowed = 1e-12 * peak * np.maximum(1.0, cond / 1e4)
     err = np.abs(scaled - scaled_ref).max(axis=1)
     assert np.all(err[entry_ok] <= allowed[rows][entry_ok])
