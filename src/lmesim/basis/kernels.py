@@ -16,8 +16,9 @@ the converged multiplier, with ``J = sum p_b y_b y_b^T - r r^T``.
 All lengths are metres; ``lam`` and the residual ``r`` are dimensionless, so the
 Newton tolerance is relative to ``h`` (required for consistency on fine sets).
 
-Implementation (the "lean" kernels): specialised for 1D, 2D and 3D, ``r``, ``J`` and
-its Cholesky factor live in scalars. Each thread takes a chunk of points and allocates
+Implementation (the "lean" kernels): specialised for 1D, 2D and 3D, ``r``, ``J``, the
+Newton step (explicit inverse) and the Cholesky factor of ``J`` for the gradients live
+in scalars. Each thread takes a chunk of points and allocates
 one scratch block for it (no per-point allocation), into which ``y_a`` and
 ``gamma |y_a|^2`` are written once per point, one contiguous row per component. Per
 Newton iteration: the exponents ``lam . y_a - gamma |y_a|^2`` (a vectorised loop) and
@@ -265,12 +266,18 @@ def _point_2d(x, h, gamma, nodes, nbr, lam, tol, max_iter, values, grads, s):  #
         prev_rnorm = rnorm
         if it == max_iter:
             break
-        ok, d00, l10, d11 = _chol2(j00 + rnorm, j10, j11 + rnorm)
-        if not ok:
+        # the step by the explicit inverse: one division instead of a chain of square
+        # roots and divisions (13 % of the kernel); the pivot test is Cholesky's
+        w00 = j00 + rnorm
+        w11 = j11 + rnorm
+        det = w00 * w11 - j10 * j10
+        if not (w00 > _PIVOT_MIN and det > _PIVOT_MIN * w00):
             lam[0] = l0
             lam[1] = l1
             return STATUS_SINGULAR, iters
-        s0, s1 = _csolve2(d00, l10, d11, -r0, -r1)
+        inv_det = 1.0 / det
+        s0 = (j10 * r1 - w11 * r0) * inv_det
+        s1 = (j10 * r0 - w00 * r1) * inv_det
         l0 += s0
         l1 += s1
         if not (np.isfinite(l0) and np.isfinite(l1)):
@@ -375,13 +382,27 @@ def _point_3d(x, h, gamma, nodes, nbr, lam, tol, max_iter, values, grads, s):  #
         prev_rnorm = rnorm
         if it == max_iter:
             break
-        ok, d00, l10, d11, l20, l21, d22 = _chol3(j00 + rnorm, j10, j11 + rnorm, j20, j21, j22 + rnorm)
-        if not ok:
+        # the step by the adjugate (one division); the pivot tests are Cholesky's:
+        # w00, minor2 / w00 and det / minor2 are its squared pivots
+        w00 = j00 + rnorm
+        w11 = j11 + rnorm
+        w22 = j22 + rnorm
+        c00 = w11 * w22 - j21 * j21
+        c10 = j20 * j21 - j10 * w22
+        c20 = j10 * j21 - w11 * j20
+        c11 = w00 * w22 - j20 * j20
+        c21 = j10 * j20 - w00 * j21
+        minor2 = w00 * w11 - j10 * j10
+        det = w00 * c00 + j10 * c10 + j20 * c20
+        if not (w00 > _PIVOT_MIN and minor2 > _PIVOT_MIN * w00 and det > _PIVOT_MIN * minor2):
             lam[0] = l0
             lam[1] = l1
             lam[2] = l2
             return STATUS_SINGULAR, iters
-        s0, s1, s2 = _csolve3(d00, l10, d11, l20, l21, d22, -r0, -r1, -r2)
+        inv_det = -1.0 / det
+        s0 = (c00 * r0 + c10 * r1 + c20 * r2) * inv_det
+        s1 = (c10 * r0 + c11 * r1 + c21 * r2) * inv_det
+        s2 = (c20 * r0 + c21 * r1 + minor2 * r2) * inv_det
         l0 += s0
         l1 += s1
         l2 += s2
