@@ -266,3 +266,47 @@ def test_conduction_through_the_coupled_solver_converges_to_the_linear_solver(tm
     rise = 100.0
     assert diffs[1] < 0.01 * rise
     assert 1.5 < diffs[0] / diffs[1] < 2.7  # first order in dt: the entropy form's log(T/T_n) vs T - T_n
+
+
+def test_convective_cooling_of_a_small_body_follows_newton_s_law(tmp_path):
+    """A conductive disc (Biot number 1e-4) cooling by convection: T - T_air = (T0 - T_air) exp(-h A t / (rho c V))."""
+    h, r, length, hot = 50.0, 0.002, 0.004, 393.15
+    tau = RHO * C * (math.pi * r**2 * length) / (h * 2 * math.pi * r * length)  # side surface only
+    a, steps = _run(tmp_path, f"""
+[case]
+name = "cooling"
+analysis = "thermomechanical"
+
+[geometry]
+shape = "rz_section"
+r_outer_m = {r}
+length_m = {length}
+divisions = [2, 2]
+points_per_simplex = 1
+
+[initial]
+temperature_K = {hot}
+
+[time]
+end_s = {0.5 * tau}
+dt_s = {tau / 400}
+dt_max_s = {tau / 400}
+
+[[bc]]
+type = "displacement"
+region = "z_min"
+z_m = 0.0
+
+[[bc]]
+type = "convection"
+region = "r_max"
+h_W_m2K = {h}
+air_temperature_K = {T0}
+""", alpha=0.0)
+    T = _points(a, steps[-1])["T_K"]
+    t = steps[-1].time_s
+    expected = T0 + (hot - T0) * math.exp(-t / tau)
+    # backward Euler at dt = tau / 400: relative error of the decay ~ dt / (2 tau) t / tau = 6e-4
+    np.testing.assert_allclose(T - T0, expected - T0, rtol=2e-3)
+    eb = a.energy_balance(steps[-1].state["state"])
+    assert eb["heat_out_J"] > 0 and eb["relative_residual"] < 1e-2

@@ -10,6 +10,13 @@ from lmesim.app.runner import check_case, run_case
 #: Reduced settings per example for CI (the full runs are `make validate`).
 REDUCED = {
     "conduction_plate": {"time": {"end_s": 1800.0}},
+    # the coupled examples: coarser and shorter (Table 4.2 and the necking are checked by make validate)
+    "taylor_bar": {"geometry": {"divisions": [3, 16]}, "time": {"end_s": 10e-6}},
+    "taylor_bar_thermal": {"geometry": {"divisions": [3, 16]}, "time": {"end_s": 10e-6}},
+    "convection_necking": {"geometry": {"divisions": [3, 12]}, "time": {"end_s": 10.0, "dt_s": 0.05,
+                                                                         "dt_max_s": 2.0}},
+    "convection_necking_coarse": {"geometry": {"divisions": [3, 12]}, "time": {"end_s": 10.0, "dt_s": 0.05,
+                                                                                "dt_max_s": 2.0}},
 }
 
 NAMES = [name for name, _, _ in shipped_cases()]
@@ -41,6 +48,11 @@ def test_example_checks_and_runs(name, tmp_path):
     if name == "creep_norton_hoff_p265gh":
         assert abs(metrics["final_stress_xx_Pa"] / 250e6 - 1.0) < 1e-9
         assert metrics["final_p"] > 1e-3
+    if summary["analysis"] == "thermomechanical":
+        assert metrics["max_eq_plastic_strain"] > 0.01  # every coupled example flows plastically
+        assert summary["energy_balance"]["relative_residual"] < 0.05
+        if name == "taylor_bar_thermal":
+            assert metrics["max_temperature_K"] > 300.0  # the Taylor-Quinney heat of the impact
     if name == "p265gh_adiabatic_shear":
         _check_adiabatic_shear(tmp_path / name)
     elif summary["analysis"] == "material_point":

@@ -135,7 +135,7 @@ class CoupledProblem:
             air[c.points] = evaluate_value(c.air_temperature, self._qx[c.points], t)
         matrix = None
         if self.convection:
-            matrix = _embed(dt * (nb.T @ sp.diags(w * self._h / Tnq) @ nb), self.body)
+            matrix = _embed(-dt * (nb.T @ sp.diags(w * self._h / Tnq) @ nb), self.body)  # negative: max in T
         return {"active": True, "matrix": matrix, "q_in": q_in, "air": air, "scale": dt * w / Tnq}
 
     def _boundary_heat(self, z: np.ndarray, setup: dict) -> tuple[np.ndarray, float, float]:
@@ -145,7 +145,7 @@ class CoupledProblem:
         _, T = self.body.split(z)
         nb = self._nb
         flux = setup["q_in"] - self._h * (nb @ T - setup["air"])  # W/m^2 into the body
-        r = -(nb.T @ (setup["scale"] * flux))
+        r = nb.T @ (setup["scale"] * flux)  # + dt q / T_n per area: the heat equation divided by T_n
         flow = self._qw * flux
         return r, float(flow[flow > 0].sum()), float(-flow[flow < 0].sum())
 
@@ -230,7 +230,9 @@ class CoupledProblem:
             v1 = np.where(u_mask, (z1 - state.z) / dt, 0.0)
         reaction = np.where(self._constrained, r, 0.0)
         boundary_force = np.where(u_mask, f_ext + reaction, 0.0)
-        prev_force = state.boundary_force if state.boundary_force is not None else boundary_force
+        # the initial state (no step before it) is at rest and unstressed: only its dead loads act
+        prev_force = (state.boundary_force if state.boundary_force is not None
+                      else np.where(u_mask, self.dead_load(state.time_s), 0.0))
         du = np.where(u_mask, z1 - state.z, 0.0)
         e = dict(state.energy) or dict.fromkeys(ENERGY_KEYS, 0.0)
         e["external_work_J"] += 0.5 * float(np.dot(prev_force + boundary_force, du))
