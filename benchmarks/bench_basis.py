@@ -67,6 +67,14 @@ def _reference_path(basis: LMEBasis, x, h, required):
     return off, idx, vals, grads, status
 
 
+def _condition(sf, x, h, nodes, q: int) -> float:
+    """Condition number of J = sum p y y^T - r r^T at point q."""
+    s = slice(sf.offsets[q], sf.offsets[q + 1])
+    p, y = sf.values[s], (x[q] - nodes[sf.indices[s]]) / h[q]
+    r = p @ y
+    return float(np.linalg.cond((p[:, None] * y).T @ y - np.outer(r, r)))
+
+
 def bench(dim: int, target_points: int, gamma: float, repeat: int, reference: bool) -> dict:
     nodes, x, h, required = _problem(dim, target_points)
     basis = LMEBasis(nodes, gamma)
@@ -100,7 +108,8 @@ def bench(dim: int, target_points: int, gamma: float, repeat: int, reference: bo
         # Points where the reference kernel alone failed (slivers) are retried by evaluate
         # from the barycentric multiplier: compare the others.
         row["reference_failed"] = int(np.count_nonzero(status))
-        row["diff_values"] = row["diff_grads"] = np.nan
+        row["diff_values"] = row["diff_grads"] = row["far_ratio"] = np.nan
+        row["far"] = -1
         if same:
             r_ref = rows[o_ref]
             ok = status[r_ref] == 0
@@ -108,8 +117,16 @@ def bench(dim: int, target_points: int, gamma: float, repeat: int, reference: bo
             # gradients relative to the point's largest (they scale like 1/h)
             peak = np.zeros(m)
             np.maximum.at(peak, r_ref[ok], np.abs(grads[o_ref][ok]).max(axis=1))
-            dg = np.abs(grads[o_ref] - sf.grads[o_new])[ok].max(axis=1) / peak[r_ref[ok]]
+            dg = np.zeros(m)
+            np.maximum.at(dg, r_ref[ok], np.abs(grads[o_ref] - sf.grads[o_new])[ok].max(axis=1))
+            dg = np.divide(dg, peak, out=np.zeros(m), where=peak > 0)
             row["diff_grads"] = float(dg.max())
+            # beyond 1e-12: compare with the Newton tolerance times cond(J), the precision
+            # to which the stop |r| < tol defines the multiplier
+            far = np.flatnonzero(dg > 1e-12)
+            row["far"] = far.size
+            row["far_ratio"] = max((dg[q] / (basis.newton_tol * _condition(sf, x, h, nodes, q)) for q in far),
+                                   default=0.0)
     return row
 
 
@@ -128,7 +145,7 @@ def main() -> None:
             "LME pts/s | search+LME [s] | search+LME pts/s | search+LME pts/s (CPU time) | warm-start pts/s (its) |")
     if args.reference:
         head += (" previous path pts/s (CPU time) | speed-up (CPU time) | same sets | max diff values | "
-                 "max diff grads (rel.) | retried |")
+                 "max diff grads (rel.) | points > 1e-12 (max diff / (tol cond J)) | retried |")
     log.info(head)
     log.info("|" + "---|" * (head.count("|") - 1))
     for dim in args.dims:
@@ -141,7 +158,8 @@ def main() -> None:
             if args.reference:
                 line += (f" {r['reference_rate']:,.0f} ({r['reference_cpu_rate']:,.0f}) | "
                          f"{r['total_cpu_rate'] / r['reference_cpu_rate']:.1f} | {r['same_sets']} | "
-                         f"{r['diff_values']:.1e} | {r['diff_grads']:.1e} | {r['reference_failed']} |")
+                         f"{r['diff_values']:.1e} | {r['diff_grads']:.1e} | {r['far']} ({r['far_ratio']:.2f}) | "
+                         f"{r['reference_failed']} |")
             log.info(line)
 
 

@@ -2,9 +2,10 @@
 
 ``lmesim.basis.kernels_reference.lme_evaluate_reference`` is the generic kernel of the
 previous release, unchanged: same neighbour lists in, the values, gradients, statuses
-and multipliers must agree to 1e-12 (gradients relative to the point's largest, times
-the Jacobian's condition number above 1e4, where the reference's own round-off exceeds
-1e-12), and the failure statuses must be the same.
+and multipliers must agree to 1e-12 (gradients relative to the point's largest, or to
+the Newton tolerance times the condition number of J where that is larger: the stop
+``|r| < tol`` defines the multiplier only that well), and the failure statuses must be
+the same.
 """
 
 import numpy as np
@@ -56,10 +57,12 @@ def _compare(points, h, gamma, nodes, offsets, indices, lam0, tol=1e-14, max_ite
     y = (points[rows] - nodes[indices]) / h[rows, None]
     cond = _jacobian_condition(v_ref, y, offsets)
     cond[~np.isfinite(cond)] = 1.0  # singular J: failed points, not compared
-    allowed = 1e-12 * peak * np.maximum(1.0, cond / 1e4)
+    # The Newton stop |r| < tol defines the multiplier only to about tol |J^-1|: two
+    # correct kernels may differ by tol cond(J) relative where that exceeds 1e-12.
+    allowed = peak * np.maximum(1e-12, tol * cond)
     err = np.abs(scaled - scaled_ref).max(axis=1)
     assert np.all(err[entry_ok] <= allowed[rows][entry_ok])
-    assert np.all(np.abs(lam_new - lam_ref)[ok] <= 1e-10 * np.maximum(1.0, cond[ok, None] / 1e4))
+    assert np.all(np.abs(lam_new - lam_ref)[ok] <= np.maximum(1e-10, 10 * tol * cond[ok, None]))
     # the same Newton path: the counts differ only where the stop is decided by round-off
     # (the stall test a few 1e-14 above the tolerance, after 40-60 Polyak steps)
     assert np.all(np.abs(it - it_ref)[ok] <= 3)
