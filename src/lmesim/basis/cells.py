@@ -62,6 +62,8 @@ class CellGrid:
 def pad3(x: np.ndarray) -> np.ndarray:
     """(m, d) -> (m, 3) C-contiguous float64, padded with zero coordinates (d <= 3)."""
     x = np.asarray(x, dtype=float)
+    if x.ndim != 2 or x.shape[1] > 3:
+        raise ValueError(f"the cell list takes (m, d) coordinates with d <= 3, got shape {x.shape}")
     out = np.zeros((x.shape[0], 3))
     out[:, : x.shape[1]] = x
     return out
