@@ -136,14 +136,20 @@ def test_several_fields_per_node_match_dense_sums(d, axi, layout):
     np.testing.assert_allclose(ktt[np.ix_(t, t)], ref, atol=1e-13 * np.abs(ref).max())
     ktt[np.ix_(t, t)] = 0.0
     assert not ktt.any()
-    k = pattern.matrix(pattern.mixed_data(sf, grad, hoop, sop, mixed, "u", "T")).toarray()
-    ref = _dense_mixed(sf, grad, hoop, sop, mixed)
-    scale = np.abs(ref).max()
-    np.testing.assert_allclose(k[np.ix_(u, t)], ref, atol=1e-13 * scale)
-    np.testing.assert_allclose(k[np.ix_(t, u)], ref.T, atol=1e-13 * scale)
-    k[np.ix_(u, t)] = 0.0
-    k[np.ix_(t, u)] = 0.0
-    assert not k.any()
+    for q in (1, d + 1):  # values only (the unrolled 2D path), and [N, grad N]
+        k = pattern.matrix(pattern.mixed_data(sf, grad, hoop, sop[:, :q], mixed[..., :q], "u", "T")).toarray()
+        ref = _dense_mixed(sf, grad, hoop, sop[:, :q], mixed[..., :q])
+        scale = np.abs(ref).max()
+        np.testing.assert_allclose(k[np.ix_(u, t)], ref, atol=1e-13 * scale)
+        np.testing.assert_allclose(k[np.ix_(t, u)], ref.T, atol=1e-13 * scale)
+        k[np.ix_(u, t)] = 0.0
+        k[np.ix_(t, u)] = 0.0
+        assert not k.any()
+    # [N, grad N] on the thermal side: q = d + 1 (unrolled for 2D, the generic loop in 3D)
+    tt = rng.standard_normal((m, d + 1, d + 1))
+    ref = _dense_scalar(sf, sop, sop, tt)
+    got = pattern.matrix(pattern.scalar_data(sf, sop, sop, tt, "T")).toarray()[np.ix_(t, t)]
+    np.testing.assert_allclose(got, ref, atol=1e-13 * np.abs(ref).max())
 
 
 @pytest.mark.parametrize("stride", [1, 2, 4])

@@ -59,12 +59,36 @@ def scatter_scalar(indptr, indices, offsets, nbr, node_ptr, node_points, node_en
                     for k in range(q):
                         s += test_op[ea, k] * coef[p, k, l]
                     c[l] = s
-                for eb in range(offsets[p], offsets[p + 1]):
-                    s = 0.0
-                    for l in range(q):
-                        s += c[l] * trial_op[eb, l]
-                    data[start + stride * colmap[nbr[eb]] + off] += s
+                _dot_row(data, c, trial_op, colmap, nbr, start + off, stride, offsets[p], offsets[p + 1])
     return data
+
+
+@njit(cache=True, inline="always")
+def _dot_row(data, c, trial_op, colmap, nbr, base, stride, e0, e1):  # pragma: no cover - compiled
+    """``data[base + stride rank(b)] += c . trial_op[eb]`` over the trial entries ``e0:e1``.
+
+    Unrolled for q = 1 (values), 2 (2D gradients) and 3 ([N, grad N] in 2D, 3D gradients):
+    the generic loop over a runtime q costs about 1.3-2x as much.
+    """
+    q = c.shape[0]
+    if q == 1:
+        c0 = c[0]
+        for eb in range(e0, e1):
+            data[base + stride * colmap[nbr[eb]]] += c0 * trial_op[eb, 0]
+    elif q == 2:
+        c0, c1 = c[0], c[1]
+        for eb in range(e0, e1):
+            data[base + stride * colmap[nbr[eb]]] += c0 * trial_op[eb, 0] + c1 * trial_op[eb, 1]
+    elif q == 3:
+        c0, c1, c2 = c[0], c[1], c[2]
+        for eb in range(e0, e1):
+            data[base + stride * colmap[nbr[eb]]] += c0 * trial_op[eb, 0] + c1 * trial_op[eb, 1] + c2 * trial_op[eb, 2]
+    else:
+        for eb in range(e0, e1):
+            s = 0.0
+            for l in range(q):
+                s += c[l] * trial_op[eb, l]
+            data[base + stride * colmap[nbr[eb]]] += s
 
 
 @njit(cache=True, parallel=True)
@@ -86,16 +110,7 @@ def scatter_isotropic(indptr, indices, offsets, nbr, node_ptr, node_points, node
                 ea = node_entries[t]
                 for k in range(q):
                     c[k] = coef[p] * test_op[ea, k]
-                if q == 2:  # 2D gradients, unrolled (the generic loop over runtime q costs ~1.3x)
-                    c0, c1 = c[0], c[1]
-                    for eb in range(offsets[p], offsets[p + 1]):
-                        data[start + stride * colmap[nbr[eb]] + off] += c0 * trial_op[eb, 0] + c1 * trial_op[eb, 1]
-                    continue
-                for eb in range(offsets[p], offsets[p + 1]):
-                    s = 0.0
-                    for k in range(q):
-                        s += c[k] * trial_op[eb, k]
-                    data[start + stride * colmap[nbr[eb]] + off] += s
+                _dot_row(data, c, trial_op, colmap, nbr, start + off, stride, offsets[p], offsets[p + 1])
     return data
 
 
@@ -229,6 +244,10 @@ def scatter_mixed(indptr, indices, offsets, nbr, node_ptr, node_points, node_ent
                 for l in range(q):
                     s += coef[p, 2, 2, l] * scalar_op[ea, l]
                 E[0, d] = s
+                if d == 2 and q == 1:
+                    _mixed_pairs_2d(data, V, E, starts[0], starts[1], start_s, colmap, nbr, grad, hoop, scalar_op,
+                                    stride, offsets[p], offsets[p + 1])
+                    continue
                 for eb in range(offsets[p], offsets[p + 1]):
                     col = stride * colmap[nbr[eb]]
                     for i in range(d):
@@ -244,3 +263,21 @@ def scatter_mixed(indptr, indices, offsets, nbr, node_ptr, node_points, node_ent
                             s += hoop[eb] * E[0, d]
                         data[start_s + col + j] += s
     return data
+
+
+@njit(cache=True, inline="always")
+def _mixed_pairs_2d(data, V, E, s0, s1, start_s, colmap, nbr, grad, hoop, scalar_op, stride, e0,
+                    e1):  # pragma: no cover - compiled
+    """The 2D u-T and T-u entries of one (point, entry) with a value-only scalar side (q = 1), unrolled."""
+    v0, v1 = V[0, 0], V[1, 0]
+    e00, e01, e0h = E[0, 0], E[0, 1], E[0, 2]
+    e10, e11 = E[1, 0], E[1, 1]
+    for eb in range(e0, e1):
+        col = stride * colmap[nbr[eb]]
+        sv = scalar_op[eb, 0]
+        data[s0 + col] += v0 * sv
+        data[s1 + col] += v1 * sv
+        g0 = grad[eb, 0]
+        g1 = grad[eb, 1]
+        data[start_s + col] += g0 * e00 + g1 * e01 + hoop[eb] * e0h
+        data[start_s + col + 1] += g0 * e10 + g1 * e11
