@@ -183,6 +183,7 @@ class CoupledOutputs(MeshAnalysis):
         if last is None:
             return {}
         st: CoupledState = last.state["state"]
+        self._last_state = st  # summary_info's energy_balance, also when [output] plots = false
         pv = self.point_values(last)
         u_nodes, _ = self._nodal(st)
         x = self.disc.nodes + u_nodes
