@@ -146,7 +146,48 @@ name = "hot"
 dissipated_fraction = 1.0
 """
 
-BASES = {"transient": TRANSIENT, "steady": STEADY, "elastic": ELASTIC, "point": POINT}
+COUPLED = """
+[case]
+name = "pull"
+analysis = "thermomechanical"
+
+[geometry]
+shape = "rz_section"
+r_outer_m = 0.005
+length_m = 0.02
+divisions = [2, 4]
+
+[material]
+preset = "copper_taylor_bar"
+
+[time]
+end_s = 1.0
+dt_s = 0.5
+
+[dynamics]
+mode = "quasi_static"
+
+[thermal]
+mode = "coupled"
+
+[solver]
+newton_tol = 1e-8
+
+[initial]
+temperature_K = 293.15
+
+[[bc]]
+type = "displacement"
+region = "z_min"
+z_m = 0.0
+
+[[bc]]
+type = "traction"
+region = "z_max"
+z_Pa = 1.0e6
+"""
+
+BASES = {"transient": TRANSIENT, "steady": STEADY, "elastic": ELASTIC, "point": POINT, "coupled": COUPLED}
 
 RECT = 'shape = "rectangle"\norigin_m = [0.0, 0.0]\nsize_m = [0.3, 0.1]\ndivisions = [6, 2]'
 FAR_MESH = (b"$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n4\n1 0 0 0\n2 1e300 0 0\n3 0 1e300 0\n"
@@ -531,6 +572,73 @@ add("checkpoint_in_steady_case", STEADY + "\n[checkpoint]\nevery_steps = 10\n", 
     "thermal_steady")
 add("checkpoint_in_elastic_case", ELASTIC + "\n[checkpoint]\nevery_steps = 10\n", "[checkpoint]",
     "elastic_static")
+
+# -- thermomechanical ------------------------------------------------------------------------------
+DYN = sub("coupled", 'mode = "quasi_static"', 'mode = "dynamic"')
+for key, value, words in (("dt_s", "nan", ("dt_s",)), ("dt_s", "inf", ("dt_s",)), ("dt_s", "-0.5", ("dt_s",)),
+                          ("dt_s", "0.0", ("dt_s",)), ("dt_s", '"0.5"', ("dt_s",)), ("dt_s", "2.0", ("dt_s", "end_s")),
+                          ("dt_min_s", "nan", ("dt_min_s",)), ("dt_min_s", "0.0", ("dt_min_s",)),
+                          ("dt_min_s", "1.0", ("dt_min_s",)), ("dt_max_s", "inf", ("dt_max_s",)),
+                          ("dt_max_s", "0.1", ("dt_max_s",)), ("growth", "1.0", ("growth",)),
+                          ("growth", "nan", ("growth",)), ("cut", "1.0", ("cut",)), ("cut", "0.0", ("cut",)),
+                          ("cut", "-0.5", ("cut",)), ("cut", "true", ("cut",))):
+    name = {"nan": "nan", "inf": "inf", "0.0": "zero", "true": "bool", '"0.5"': "string"}.get(value, value)
+    add(f"coupled_time_{key}_{name}".replace(".", "_").replace("-", "minus"),
+        sub("coupled", "dt_s = 0.5", "dt_s = 0.5\n" + f"{key} = {value}" if key != "dt_s" else f"dt_s = {value}"),
+        *words)
+add("coupled_dynamics_mode_unknown", sub("coupled", 'mode = "quasi_static"', 'mode = "explicit"'), "mode",
+    "quasi_static")
+add("coupled_dynamics_mass_unknown",
+    sub("coupled", 'mode = "quasi_static"', 'mode = "quasi_static"\nmass = "diagonal"'), "mass", "lumped")
+add("coupled_body_force_wrong_length", sub("coupled", 'mode = "quasi_static"',
+                                           'mode = "quasi_static"\nbody_force_m_s2 = [0.0, -9.81, 0.0]'),
+    "body_force_m_s2")
+add("coupled_body_force_nan", sub("coupled", 'mode = "quasi_static"',
+                                  'mode = "quasi_static"\nbody_force_m_s2 = [0.0, nan]'), "body_force_m_s2")
+add("coupled_body_force_strings", sub("coupled", 'mode = "quasi_static"',
+                                      'mode = "quasi_static"\nbody_force_m_s2 = ["0", "-9.81"]'), "body_force_m_s2")
+add("coupled_thermal_mode_unknown", sub("coupled", 'mode = "coupled"', 'mode = "adiabatic"'), "mode", "isothermal")
+add("coupled_thermal_conduction_string", sub("coupled", 'mode = "coupled"', 'mode = "coupled"\nconduction = "no"'),
+    "conduction")
+add("coupled_newton_tol_nan", sub("coupled", "newton_tol = 1e-8", "newton_tol = nan"), "newton_tol")
+add("coupled_newton_tol_too_loose", sub("coupled", "newton_tol = 1e-8", "newton_tol = 0.1"), "newton_tol")
+add("coupled_newton_tol_zero", sub("coupled", "newton_tol = 1e-8", "newton_tol = 0.0"), "newton_tol")
+add("coupled_max_iterations_one", sub("coupled", "newton_tol = 1e-8", "newton_tol = 1e-8\nmax_iterations = 1"),
+    "max_iterations")
+add("coupled_max_iterations_float", sub("coupled", "newton_tol = 1e-8", "newton_tol = 1e-8\nmax_iterations = 2.5"),
+    "max_iterations")
+add("coupled_line_search_string", sub("coupled", "newton_tol = 1e-8", 'newton_tol = 1e-8\nline_search = "yes"'),
+    "line_search")
+add("coupled_velocity_quasi_static", sub("coupled", "temperature_K = 293.15",
+                                         "temperature_K = 293.15\nvelocity_m_s = [0.0, -10.0]"),
+    "velocity_m_s", "dynamic")
+add("coupled_velocity_wrong_length", sub(DYN, "temperature_K = 293.15",
+                                         "temperature_K = 293.15\nvelocity_m_s = [-10.0]"), "velocity_m_s")
+add("coupled_velocity_nan", sub(DYN, "temperature_K = 293.15", "temperature_K = 293.15\nvelocity_m_s = [0.0, nan]"),
+    "velocity_m_s")
+add("coupled_velocity_string", sub(DYN, "temperature_K = 293.15", 'temperature_K = 293.15\nvelocity_m_s = "fast"'),
+    "velocity_m_s")
+add("coupled_traction_nan", sub("coupled", "z_Pa = 1.0e6", "z_Pa = nan"), "z_Pa")
+add("coupled_traction_string", sub("coupled", "z_Pa = 1.0e6", 'z_Pa = "1 MPa"'), "z_Pa")
+add("coupled_traction_x_in_axisymmetry", sub("coupled", "z_Pa = 1.0e6", "x_Pa = 1.0e6"), "x_Pa")
+add("coupled_pressure_missing_value", sub("coupled", 'type = "traction"\nregion = "z_max"\nz_Pa = 1.0e6',
+                                          'type = "pressure"\nregion = "z_max"'), "value_Pa")
+add("coupled_pressure_inf", sub("coupled", 'type = "traction"\nregion = "z_max"\nz_Pa = 1.0e6',
+                                'type = "pressure"\nregion = "z_max"\nvalue_Pa = inf'), "value_Pa")
+PLATEN = 'type = "rigid_platen"\nregion = "z_max"\nname = "top"\ncomponent = "z"\n'
+add("coupled_platen_both_drives", sub("coupled", 'type = "traction"\nregion = "z_max"\nz_Pa = 1.0e6',
+                                      PLATEN + "force_N = 1.0\ndisplacement_m = 0.0"), "force_N", "displacement_m")
+add("coupled_platen_no_drive", sub("coupled", 'type = "traction"\nregion = "z_max"\nz_Pa = 1.0e6', PLATEN),
+    "force_N", "displacement_m")
+add("coupled_platen_bad_component", sub("coupled", 'type = "traction"\nregion = "z_max"\nz_Pa = 1.0e6',
+                                        PLATEN.replace('"z"', '"y"') + "force_N = 1.0"), "component")
+add("coupled_platen_force_nan", sub("coupled", 'type = "traction"\nregion = "z_max"\nz_Pa = 1.0e6',
+                                    PLATEN + "force_N = nan"), "force_N")
+add("coupled_thermal_bc_isothermal", sub(sub("coupled", 'mode = "coupled"', 'mode = "isothermal"'),
+                                         'type = "traction"\nregion = "z_max"\nz_Pa = 1.0e6',
+                                         'type = "heat_flux"\nregion = "z_max"\nvalue_W_m2 = 1.0e3'),
+    "heat_flux", "isothermal")
+add("coupled_gradient_correction_true", COUPLED + "\n[basis]\ngradient_correction = true\n", "gradient_correction")
 
 NAMES = sorted(ENTRIES)
 

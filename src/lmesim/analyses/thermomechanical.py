@@ -160,6 +160,8 @@ class Thermomechanical(CoupledOutputs):
 
     def describe(self) -> str:
         c = self.case
+        if not hasattr(self, "material"):  # `lmesim check` describes a freshly built analysis (check() not run)
+            self.material = build_material(c, c.src)
         return (f"{self.name} ({c['dynamics']['mode']}, thermal {c['thermal']['mode']}), material "
                 f"{self.material.name}, {len(c.bcs)} boundary conditions")
 
