@@ -87,6 +87,12 @@ class CoupledOutputs(MeshAnalysis):
         d_kin = now["kinetic_J"] - e0["kinetic_J"]
         d_int = now["internal_J"] - e0["internal_J"]
         stored_plastic = acc["plastic_work_J"] - acc["dissipated_J"]
+        if self.material.explicit_heating:
+            # classic Taylor-Quinney heating: the free energy holds neither the cold work (1 - beta) nor
+            # the heat of the last step, applied one step later (a lagged source): both count as internal
+            w = self.disc.points.weight
+            pending = float(np.dot(w, state.store["heat_rate"])) * state.last_dt
+            d_int += stored_plastic + pending
         residual = d_kin + d_int - acc["external_work_J"] - acc["heat_in_J"] + acc["heat_out_J"]
         scale = max(abs(acc["external_work_J"]), acc["heat_in_J"], acc["heat_out_J"], abs(d_kin), abs(d_int),
                     abs(e0["kinetic_J"]), 1e-300)
@@ -278,7 +284,7 @@ class CoupledOutputs(MeshAnalysis):
             store.add(name, array(f"mp_{name}", shapes.get(name, (m,))))
         energy = {k: float(state.get(f"energy_{k}", 0.0)) for k in ENERGY_KEYS}
         st = CoupledState(array("z", (n,)), array("v", (n,)), array("a", (n,)), float(state["time_s"]), store,
-                          energy)
+                          energy, last_dt=float(state["dt_s"]))
         if "boundary_force" in state:
             st.boundary_force = array("boundary_force", (n,))
             st.reaction = array("reaction", (n,))

@@ -55,6 +55,7 @@ class CoupledState:
     energy: dict[str, float] = field(default_factory=dict)
     boundary_force: np.ndarray | None = None  # (N,) external + support forces on the u dofs, N
     reaction: np.ndarray | None = None  # (N,) residual on constrained dofs at the end of the step
+    last_dt: float = 0.0  # size of the step that produced this state, s (0: the initial state)
 
 
 ENERGY_KEYS = ("external_work_J", "heat_in_J", "heat_out_J", "plastic_work_J", "dissipated_J")
@@ -163,8 +164,10 @@ class CoupledProblem:
         t1 = state.time_s + dt
         z_n = state.z
         heat = body.conduction_entropy_heat(state.store, z_n, dt)
-        if body.update.explicit_heating:  # lagged explicit Taylor-Quinney heat, J/m^3
-            heat = state.store["heat_rate"] * dt + (0.0 if heat is None else heat)
+        if body.update.explicit_heating:
+            # lagged explicit Taylor-Quinney heat, J/m^3: the heat the previous step released, whole
+            # (not its rate times this dt), so that no heat is created or lost when dt changes
+            heat = state.store["heat_rate"] * state.last_dt + (0.0 if heat is None else heat)
         f_ext = self.dead_load(t1)
         g_masters = self.constraints.master_loads(t1)
         u_mask = np.zeros(body.size, dtype=bool)
@@ -245,7 +248,7 @@ class CoupledProblem:
         w = body.weight
         e["plastic_work_J"] += float(np.dot(w, res.plastic_work))
         e["dissipated_J"] += float(np.dot(w, res.heat_source))
-        return CoupledState(z1, v1, a1, state.time_s + dt, store, e, boundary_force, reaction)
+        return CoupledState(z1, v1, a1, state.time_s + dt, store, e, boundary_force, reaction, dt)
 
     def initial_acceleration(self, state: CoupledState) -> np.ndarray:
         """``a_0`` (N,) from ``M a_0 = f_ext(0) - f_int(u_0)`` on the free displacement dofs (dynamics)."""

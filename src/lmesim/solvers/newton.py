@@ -135,7 +135,7 @@ def newton(evaluate: Callable[[np.ndarray], Evaluation], q0: np.ndarray,
             report.worst = _worst(ev)
             raise NewtonFailure(report)
         try:
-            dq = checked_solve(solver.factorize(ev.matrix), ev.matrix, -ev.residual, what, tol=1e-6)
+            dq = _scaled_solve(solver, ev.matrix, -ev.residual, what)
         except SolverError as exc:
             report.reason, report.message = LINEAR, f"{what}: {exc}"
             report.worst = _worst(ev)
@@ -159,6 +159,20 @@ def newton(evaluate: Callable[[np.ndarray], Evaluation], q0: np.ndarray,
     report.message = (f"{what}: no convergence in {s.max_iterations} Newton iterations (scaled residual "
                       f"{ev.norm():.3g} > {s.tol:g})")
     raise NewtonFailure(report)
+
+
+def _scaled_solve(solver: LinearSolver, matrix: sp.spmatrix, rhs: np.ndarray, what: str) -> np.ndarray:
+    """Solve with the symmetric diagonal scaling ``S K S``, ``S = |diag K|^-1/2``.
+
+    The u-u entries (N/m, ~E h) and the T-T ones (J/K^2, ~rho c V / T) differ by ten orders of
+    magnitude: unscaled, SuperLU's threshold pivoting refuses the small thermal diagonal and
+    fills in (235 s to factorise 1e4 coupled unknowns); scaled, every diagonal entry is +-1.
+    """
+    d = np.abs(matrix.diagonal())
+    scale = 1.0 / np.sqrt(np.where(d > 0.0, d, 1.0))
+    S = sp.diags(scale)
+    scaled = (S @ matrix @ S).tocsc()
+    return scale * checked_solve(solver.factorize(scaled), scaled, scale * rhs, what, tol=1e-6)
 
 
 def _line_search(evaluate, q, dq, ev0: Evaluation, s: NewtonSettings):
