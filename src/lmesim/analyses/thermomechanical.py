@@ -50,7 +50,8 @@ COUPLED_BCS = {
                  **{f"{c}_Pa": Key(_VALUE, None, f"dead traction component {c} on the reference surface, Pa")
                     for c in COMPONENTS}},
     "pressure": {"region": REGION,
-                 "value_Pa": Key(_VALUE, REQUIRED, "dead pressure on the reference surface (along -n0), Pa")},
+                 "value_Pa": Key(_VALUE, REQUIRED, "dead pressure on the reference surface (along -n0), Pa (number "
+                                 "or {times_s, values})")},
     "rigid_platen": {"region": REGION,
                      "name": Key(str, REQUIRED, "platen name, used in history.csv columns and metrics", label),
                      "component": Key(str, REQUIRED, "the displacement component the platen's nodes share"),
@@ -221,6 +222,10 @@ class Thermomechanical(CoupledOutputs):
             T0 = case["initial"]["temperature_K"]
             self.constraints.fix(np.arange(n) * stride + d, T0)
         self._fixed_u = fixed_u
+        if disc.kind == "axisymmetric":
+            self._impact_face()  # a bad [shape] impact_face fails here, before the run, not at its end
+        if case["dynamics"]["mode"] == "quasi_static":
+            self._check_rigid_modes(stride)
         try:
             self.constraints.matrix()
         except ValueError as exc:
@@ -230,6 +235,24 @@ class Thermomechanical(CoupledOutputs):
                          if dyn["body_force_m_s2"] is not None else None)
         v0 = case["initial"]["velocity_m_s"]
         self._v0 = _vector(case, v0, d, "[initial] velocity_m_s") if v0 is not None else None
+
+    def _check_rigid_modes(self, stride: int) -> None:
+        """A quasi-static body needs its rigid motions held (dynamics holds them by inertia)."""
+        from lmesim.solvers.elastic import rigid_modes
+
+        disc = self.disc
+        d = disc.dim
+        prescribed = self.constraints.prescribed()
+        for name, mode in rigid_modes(disc.nodes, disc.kind).items():
+            r = np.zeros(disc.n_nodes * stride)
+            r[(np.arange(disc.n_nodes)[:, None] * stride + np.arange(d)).ravel()] = mode
+            scale = float(np.abs(r).max())
+            held = float(np.abs(r[prescribed]).max(initial=0.0)) > 1e-12 * scale
+            followed = all(np.ptp(r[g.dofs]) <= 1e-12 * scale for g in self.constraints.groups)
+            if not held and followed:
+                raise self.case.error(f"[[bc]]: the displacement conditions leave {name} free in a quasi-static "
+                                      "run (the stiffness is singular): add a displacement condition or a platen "
+                                      "driven by a displacement that holds it")
 
     def _components_given(self, bc: dict, unit: str, comps: list[str]) -> set[str]:
         given = {c for c in COMPONENTS if bc.get(f"{c}_{unit}") is not None}
