@@ -70,19 +70,19 @@ def _points(analysis, step):
     return analysis.point_values(step)
 
 
+def _bc(kind: str, region: str, **values) -> str:
+    """One [[bc]] table of a case file."""
+    lines = [f"\n[[bc]]\ntype = \"{kind}\"\nregion = \"{region}\""]
+    lines += [f"{key} = {value}" for key, value in values.items()]
+    return "\n".join(lines) + "\n"
+
+
+ADIABATIC = "\n[thermal]\nconduction = false\n"
+
+
 def test_free_thermal_expansion_is_exp_alpha_dT_and_stress_free(tmp_path):
     dT = 100.0
-    a, steps = _run(tmp_path, BAR + f"""
-[[bc]]
-type = "temperature"
-region = "all"
-value_K = {T0 + dT}
-
-[[bc]]
-type = "displacement"
-region = "z_min"
-z_m = 0.0
-""")
+    a, steps = _run(tmp_path, BAR + _bc("temperature", "all", value_K=T0 + dT) + _bc("displacement", "z_min", z_m=0.0))
     last = steps[-1]
     u, T = a.body.split(last.state["state"].z)
     stretch = math.exp(ALPHA * dT)
@@ -96,28 +96,9 @@ z_m = 0.0
 
 def test_fully_clamped_bar_has_the_hydrostatic_thermal_stress(tmp_path):
     dT = 100.0
-    a, steps = _run(tmp_path, BAR + f"""
-[[bc]]
-type = "temperature"
-region = "all"
-value_K = {T0 + dT}
-
-[[bc]]
-type = "displacement"
-region = "all"
-r_m = 0.0
-z_m = 0.0
-""".replace('region = "all"\nr_m', 'region = "r_max"\nr_m') + """
-[[bc]]
-type = "displacement"
-region = "z_min"
-z_m = 0.0
-
-[[bc]]
-type = "displacement"
-region = "z_max"
-z_m = 0.0
-""")
+    a, steps = _run(tmp_path, BAR + _bc("temperature", "all", value_K=T0 + dT)
+                    + _bc("displacement", "r_max", r_m=0.0, z_m=0.0) + _bc("displacement", "z_min", z_m=0.0)
+                    + _bc("displacement", "z_max", z_m=0.0))
     sig = _points(a, steps[-1])["stress_Pa"]
     expected = -E * ALPHA * dT / (1 - 2 * NU)
     for i in range(3):
@@ -126,22 +107,8 @@ z_m = 0.0
 
 def test_bar_clamped_at_its_ends_has_the_uniaxial_thermal_stress(tmp_path):
     dT = 10.0
-    a, steps = _run(tmp_path, BAR + f"""
-[[bc]]
-type = "temperature"
-region = "all"
-value_K = {T0 + dT}
-
-[[bc]]
-type = "displacement"
-region = "z_min"
-z_m = 0.0
-
-[[bc]]
-type = "displacement"
-region = "z_max"
-z_m = 0.0
-""")
+    a, steps = _run(tmp_path, BAR + _bc("temperature", "all", value_K=T0 + dT) + _bc("displacement", "z_min", z_m=0.0)
+                    + _bc("displacement", "z_max", z_m=0.0))
     sig = _points(a, steps[-1])["stress_Pa"]
     # small strain: -E alpha dT, up to the Cauchy/Kirchhoff factor 1/J = 1 - 2 (1 + nu) alpha dT / 3 ... (3e-4
     # here); the Hencky solution (e_rr = e_tt = e, e_zz = 0, tau_rr = 0) exactly
@@ -154,20 +121,8 @@ z_m = 0.0
 
 def test_adiabatic_elastic_bar_cools_when_stretched_by_the_kelvin_amount(tmp_path):
     stretch = 1e-4
-    a, steps = _run(tmp_path, BAR + f"""
-[thermal]
-conduction = false
-
-[[bc]]
-type = "displacement"
-region = "z_min"
-z_m = 0.0
-
-[[bc]]
-type = "displacement"
-region = "z_max"
-z_m = {stretch * 0.04}
-""")
+    a, steps = _run(tmp_path, BAR + ADIABATIC + _bc("displacement", "z_min", z_m=0.0)
+                    + _bc("displacement", "z_max", z_m=stretch * 0.04))
     pv = _points(a, steps[-1])
     sigma = pv["stress_Pa"][:, 1, 1]
     T = pv["T_K"]
@@ -184,20 +139,8 @@ z_m = {stretch * 0.04}
 
 def test_a_wrong_expansion_sign_fails_the_kelvin_check(tmp_path):
     """The Kelvin check can fail: with alpha < 0 the bar warms instead."""
-    a, steps = _run(tmp_path, BAR + """
-[thermal]
-conduction = false
-
-[[bc]]
-type = "displacement"
-region = "z_min"
-z_m = 0.0
-
-[[bc]]
-type = "displacement"
-region = "z_max"
-z_m = 4e-6
-""", alpha=-ALPHA)
+    a, steps = _run(tmp_path, BAR + ADIABATIC + _bc("displacement", "z_min", z_m=0.0)
+                    + _bc("displacement", "z_max", z_m=4e-6), alpha=-ALPHA)
     pv = _points(a, steps[-1])
     kelvin = -ALPHA * T0 * pv["stress_Pa"][:, 1, 1] / (RHO * (C + 9 * KAPPA * ALPHA**2 * T0 / RHO))
     assert not np.allclose(pv["T_K"] - T0, kelvin, rtol=0.5)

@@ -16,6 +16,7 @@ import numpy as np
 from lmesim.analyses.base import Analysis
 from lmesim.basis.body import BodyBasis, locate
 from lmesim.basis.lme import ShapeFunctions
+from lmesim.core.case import time_value
 from lmesim.core.errors import InputError
 from lmesim.core.schema import REQUIRED, Key, at_least, in_range, label, non_negative, one_of, positive
 from lmesim.geometry.discretization import Discretization
@@ -280,6 +281,45 @@ class MeshAnalysis(Analysis):
             raise self.case.error(f"{bc['where']}: region {bc['region']!r} lies on the axis r = 0, where a boundary "
                                   "load has no area (it would be lost): choose another region")
         return mask
+
+    def on_axis(self, nodes_in: np.ndarray) -> np.ndarray:
+        """Nodes of the mask that lie on the axis r = 0 (within 1e-9 of the body size)."""
+        scale = float(np.ptp(self.disc.nodes, axis=0).max())
+        return nodes_in & (np.abs(self.disc.nodes[:, 0]) <= 1e-9 * scale)
+
+    def given_components(self, bc: dict[str, Any], unit: str) -> set[str]:
+        """Components c whose ``<c>_<unit>`` key a [[bc]] gives; CaseError for none or one that does not exist."""
+        comps = self.components()
+        where = bc["where"]
+        given = {c for c in "xyzr" if bc.get(f"{c}_{unit}") is not None}
+        bad = given - set(comps)
+        if bad:
+            raise self.case.error(f"{where}: {', '.join(f'{c}_{unit}' for c in sorted(bad))} does not exist here "
+                                  f"(use {', '.join(f'{c}_{unit}' for c in comps)})")
+        if not given:
+            raise self.case.error(f"{where}: give at least one of {', '.join(f'{c}_{unit}' for c in comps)}")
+        return given
+
+    def platen_condition(self, bc: dict[str, Any], used_names: set[str]) -> tuple[np.ndarray, int, str, Any]:
+        """Check a ``rigid_platen`` [[bc]]: (node mask, component index, "force" or "displacement", drive value).
+
+        The drive value is a number or a TimeFunction (N or m); CaseError for a component that
+        does not exist, both or neither drive given, a name used twice, a radial platen on the axis.
+        """
+        case, where, comps = self.case, bc["where"], self.components()
+        if bc["component"] not in comps:
+            raise case.error(f"{where} component = {bc['component']!r} must be one of {', '.join(comps)}")
+        if (bc["force_N"] is None) == (bc["displacement_m"] is None):
+            raise case.error(f"{where}: give exactly one of force_N and displacement_m")
+        if bc["name"] in used_names:
+            raise case.error(f"{where} name {bc['name']!r} is used twice")
+        drive = ("force", bc["force_N"]) if bc["force_N"] is not None else ("displacement", bc["displacement_m"])
+        nodes_in = self.regions(bc, True)
+        if self.disc.kind == "axisymmetric" and bc["component"] == "r" and self.on_axis(nodes_in).any():
+            raise case.error(f"{where}: a radial platen on nodes of the axis r = 0, where u_r is 0 "
+                             "(exclude the axis from the region)")
+        return nodes_in, comps.index(bc["component"]), drive[0], time_value(drive[1], f"{where} {drive[0]}",
+                                                                              case.src)
 
     # -- shared outputs ------------------------------------------------------------------
     def summary_info(self) -> dict[str, Any]:

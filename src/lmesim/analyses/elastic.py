@@ -97,20 +97,8 @@ class ElasticStatic(MeshAnalysis):
         for bc in case.bcs:
             where = bc["where"]
             if bc["type"] == "rigid_platen":
-                if bc["component"] not in comps:
-                    raise case.error(f"{where} component = {bc['component']!r} must be one of {', '.join(comps)}")
-                if (bc["force_N"] is None) == (bc["displacement_m"] is None):
-                    raise case.error(f"{where}: give exactly one of force_N and displacement_m")
-                if any(p.name == bc["name"] for p in self._platens):
-                    raise case.error(f"{where} name {bc['name']!r} is used twice")
-                drive = (("force", bc["force_N"]) if bc["force_N"] is not None
-                         else ("displacement", bc["displacement_m"]))
-                nodes_in = self.regions(bc, True)
-                if disc.kind == "axisymmetric" and bc["component"] == "r" and self._on_axis(nodes_in).any():
-                    raise case.error(f"{where}: a radial platen on nodes of the axis r = 0, where u_r is 0 "
-                                     "(exclude the axis from the region)")
-                self._platens.append(RigidPlaten(f"{bc['name']}", nodes_in, comps.index(bc["component"]),
-                                                 **{drive[0]: time_value(drive[1], f"{where} {drive[0]}", case.src)}))
+                nodes_in, i, drive, value = self.platen_condition(bc, {p.name for p in self._platens})
+                self._platens.append(RigidPlaten(bc["name"], nodes_in, i, **{drive: value}))
                 continue
             if bc["type"] == "affine_displacement":
                 nodes_in = self.regions(bc, True)
@@ -119,16 +107,10 @@ class ElasticStatic(MeshAnalysis):
                     self._disps.append(NodalValue(nodes_in, _affine_component(amap, i), i))
                 continue
             unit = "m" if bc["type"] == "displacement" else "Pa"
-            given = {c for c in "xyzr" if bc[f"{c}_{unit}"] is not None}
-            bad = given - set(comps)
-            if bad:
-                raise case.error(f"{where}: {', '.join(f'{c}_{unit}' for c in sorted(bad))} does not exist here "
-                                 f"(use {', '.join(f'{c}_{unit}' for c in comps)})")
-            if not given:
-                raise case.error(f"{where}: give at least one of {', '.join(f'{c}_{unit}' for c in comps)}")
+            given = self.given_components(bc, unit)
             if bc["type"] == "displacement":
                 nodes_in = self.regions(bc, True)
-                if disc.kind == "axisymmetric" and bc["r_m"] not in (None, 0.0) and self._on_axis(nodes_in).any():
+                if disc.kind == "axisymmetric" and bc["r_m"] not in (None, 0.0) and self.on_axis(nodes_in).any():
                     raise case.error(f"{where}: r_m = {bc['r_m']:g} on nodes of the axis r = 0, where u_r is 0 "
                                      "(exclude the axis from the region)")
                 for i, c in enumerate(comps):
@@ -140,11 +122,6 @@ class ElasticStatic(MeshAnalysis):
         ref = case.get("reference")
         if ref:
             self._amap = _matrix(case, ref["map"], disc.dim, "[reference] map")
-
-    def _on_axis(self, nodes_in: np.ndarray) -> np.ndarray:
-        """Nodes of the mask that lie on the axis r = 0 (within 1e-9 of the body size)."""
-        scale = float(np.ptp(self.disc.nodes, axis=0).max())
-        return nodes_in & (np.abs(self.disc.nodes[:, 0]) <= 1e-9 * scale)
 
     def build_model(self) -> None:
         m = self.case["material"]

@@ -187,10 +187,10 @@ class Thermomechanical(CoupledOutputs):
             where, kind = bc["where"], bc["type"]
             if kind == "displacement":
                 nodes_in = self.regions(bc, True)
-                given = self._components_given(bc, "m", comps)
+                given = self.given_components(bc, "m")
                 for i, c in enumerate(comps):
                     if c in given:
-                        if disc.kind == "axisymmetric" and i == 0 and self._on_axis(nodes_in).any() \
+                        if disc.kind == "axisymmetric" and i == 0 and self.on_axis(nodes_in).any() \
                                 and bc["r_m"] != 0.0:
                             raise case.error(f"{where}: r_m on nodes of the axis r = 0, where u_r is 0 (exclude "
                                              "the axis from the region)")
@@ -199,14 +199,14 @@ class Thermomechanical(CoupledOutputs):
                         fixed_u[idx, i] = True
                         self.constraints.fix(idx * stride + i, lambda t, v=value, k=idx.size: np.full(k, _at(v, t)))
             elif kind == "traction":
-                given = self._components_given(bc, "Pa", comps)
+                given = self.given_components(bc, "Pa")
                 self._tractions.append((self.regions(bc, False), [
                     time_value(bc[f"{c}_Pa"], where, case.src) if c in given else 0.0 for c in comps], None))
             elif kind == "pressure":
                 pts = self.regions(bc, False)
                 self._tractions.append((pts, None, (time_value(bc["value_Pa"], where, case.src), normals)))
             elif kind == "rigid_platen":
-                self._platen(bc, comps, fixed_u, tied, stride)
+                self._platen(bc, tied, stride)
             elif kind == "temperature":
                 nodes_in = self.regions(bc, True)
                 idx = np.flatnonzero(nodes_in)
@@ -242,55 +242,21 @@ class Thermomechanical(CoupledOutputs):
 
         disc = self.disc
         d = disc.dim
-        prescribed = self.constraints.prescribed()
         for name, mode in rigid_modes(disc.nodes, disc.kind).items():
             r = np.zeros(disc.n_nodes * stride)
             r[(np.arange(disc.n_nodes)[:, None] * stride + np.arange(d)).ravel()] = mode
-            scale = float(np.abs(r).max())
-            held = float(np.abs(r[prescribed]).max(initial=0.0)) > 1e-12 * scale
-            followed = all(np.ptp(r[g.dofs]) <= 1e-12 * scale for g in self.constraints.groups)
-            if not held and followed:
+            if not self.constraints.holds(r):
                 raise self.case.error(f"[[bc]]: the displacement conditions leave {name} free in a quasi-static "
                                       "run (the stiffness is singular): add a displacement condition or a platen "
                                       "driven by a displacement that holds it")
 
-    def _components_given(self, bc: dict, unit: str, comps: list[str]) -> set[str]:
-        given = {c for c in COMPONENTS if bc.get(f"{c}_{unit}") is not None}
-        bad = given - set(comps)
-        if bad:
-            raise self.case.error(f"{bc['where']}: {', '.join(f'{c}_{unit}' for c in sorted(bad))} does not exist "
-                                  f"here (use {', '.join(f'{c}_{unit}' for c in comps)})")
-        if not given:
-            raise self.case.error(f"{bc['where']}: give at least one of {', '.join(f'{c}_{unit}' for c in comps)}")
-        return given
-
-    def _on_axis(self, nodes_in: np.ndarray) -> np.ndarray:
-        scale = float(np.ptp(self.disc.nodes, axis=0).max())
-        return nodes_in & (np.abs(self.disc.nodes[:, 0]) <= 1e-9 * scale)
-
-    def _platen(self, bc: dict, comps: list[str], fixed_u: np.ndarray, tied: np.ndarray, stride: int) -> None:
-        case, where = self.case, bc["where"]
-        if bc["component"] not in comps:
-            raise case.error(f"{where} component = {bc['component']!r} must be one of {', '.join(comps)}")
-        if (bc["force_N"] is None) == (bc["displacement_m"] is None):
-            raise case.error(f"{where}: give exactly one of force_N and displacement_m")
-        if any(p[0] == bc["name"] for p in self._platens):
-            raise case.error(f"{where} name {bc['name']!r} is used twice")
-        nodes_in = self.regions(bc, True)
-        i = comps.index(bc["component"])
-        if self.disc.kind == "axisymmetric" and i == 0 and self._on_axis(nodes_in).any():
-            raise case.error(f"{where}: a radial platen on nodes of the axis r = 0 (exclude the axis)")
+    def _platen(self, bc: dict, tied: np.ndarray, stride: int) -> None:
+        nodes_in, i, drive, value = self.platen_condition(bc, {name for name, _ in self._platens})
         dofs = np.flatnonzero(nodes_in) * stride + i
         if np.any(tied[dofs]):
-            raise case.error(f"{where}: platen {bc['name']!r} shares nodes with another platen")
+            raise self.case.error(f"{bc['where']}: platen {bc['name']!r} shares nodes with another platen")
         tied[dofs] = True
-        if bc["force_N"] is not None:
-            f = time_value(bc["force_N"], where, case.src)
-            group = TiedGroup(bc["name"], dofs, force=lambda t, f=f: _at(f, t))
-        else:
-            u = time_value(bc["displacement_m"], where, case.src)
-            group = TiedGroup(bc["name"], dofs, displacement=lambda t, u=u: _at(u, t))
-        self.constraints.tie(group)
+        self.constraints.tie(TiedGroup(bc["name"], dofs, **{drive: lambda t, v=value: _at(v, t)}))
         self._platens.append((bc["name"], dofs))
 
     def build_model(self) -> None:
@@ -302,7 +268,6 @@ class Thermomechanical(CoupledOutputs):
         mass = None
         if dyn["mode"] == "dynamic":
             mass = self.body.mass_matrix(self.material.density_kg_m3, lumped=dyn["mass"] == "lumped")
-        self._mass_for_energy = mass if mass is not None else None
         s = case["solver"]
         settings = NewtonSettings(tol=s["newton_tol"], max_iterations=s["max_iterations"],
                                   line_search=s["line_search"])
@@ -343,8 +308,7 @@ class Thermomechanical(CoupledOutputs):
         except ConstitutiveError as exc:
             raise SolverError(f"initial state: {exc}") from None
         z = body.join(np.zeros((disc.n_nodes, disc.dim)), np.full(disc.n_nodes, T0))
-        z = z + np.where(self.constraints.prescribed(), self.constraints.offset(0.0) - z, 0.0) \
-            if self.constraints.prescribed().any() else z
+        z = np.where(self.constraints.prescribed(), self.constraints.offset(0.0), z)
         v = np.zeros(body.size)
         if self._v0 is not None:
             vu = np.broadcast_to(self._v0, (disc.n_nodes, disc.dim)).copy()
@@ -377,10 +341,9 @@ class Thermomechanical(CoupledOutputs):
     def locate(self, q_index: int) -> str:
         """Describe the reduced unknown q_index: field, node and reference position."""
         body = self.body
-        col = self.problem._t.getcol(q_index).tocoo().row
-        if not col.size:
+        dof = self.problem.full_dof(q_index)
+        if dof < 0:
             return f"unknown {q_index}"
-        dof = int(col[0])
         node, comp = divmod(dof, body.dofmap.stride)
         name = "T" if comp == body.dim else f"u_{self.components()[comp]}"
         x = self.disc.nodes[node]

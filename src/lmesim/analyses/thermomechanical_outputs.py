@@ -33,6 +33,7 @@ from lmesim.core.errors import InputError
 from lmesim.core.fields import FieldStore
 from lmesim.core.outputs import FieldFrame, PlotRequest
 from lmesim.materials.state import STATE_FIELDS
+from lmesim.physics.elasticity import von_mises
 from lmesim.solvers.coupled import ENERGY_KEYS, CoupledState
 
 ENERGY_COLUMNS = ("kinetic_J", "external_work_J", "internal_energy_change_J", "heat_in_J", "heat_out_J",
@@ -49,17 +50,6 @@ def hencky_energy(F: np.ndarray, Fp: np.ndarray, mu: float, kappa: float) -> np.
     tr = eps.sum(axis=1)
     dev = eps - tr[:, None] / 3.0
     return mu * (dev**2).sum(axis=1) + 0.5 * kappa * tr**2
-
-
-def cauchy(P: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """Cauchy stress (m, 3, 3) Pa from P (m, 3, 3) and F (m, 3, 3)."""
-    return np.einsum("miJ,mkJ->mik", P, F) / np.linalg.det(F)[:, None, None]
-
-
-def von_mises(sigma: np.ndarray) -> np.ndarray:
-    """von Mises stress (m,) Pa of stresses (m, 3, 3)."""
-    dev = sigma - np.trace(sigma, axis1=1, axis2=2)[:, None, None] * np.eye(3) / 3.0
-    return np.sqrt(1.5 * np.einsum("mij,mij->m", dev, dev))
 
 
 class CoupledOutputs(MeshAnalysis):
@@ -80,7 +70,15 @@ class CoupledOutputs(MeshAnalysis):
         return {"kinetic_J": kinetic, "internal_J": internal, "stored_elastic_J": elastic}
 
     def energy_balance(self, state: CoupledState) -> dict[str, float]:
-        """The run's energy balance (J) and its relative residual."""
+        """The run's energy balance (J) and its relative residual (kept for the last state asked)."""
+        cached = getattr(self, "_balance", None)
+        if cached is not None and cached[0] is state:
+            return cached[1]
+        balance = self._energy_balance(state)
+        self._balance = (state, balance)
+        return balance
+
+    def _energy_balance(self, state: CoupledState) -> dict[str, float]:
         now = self.energy_now(state)
         e0 = self.initial_energy
         acc = {k: state.energy.get(k, 0.0) for k in ENERGY_KEYS}
@@ -106,19 +104,25 @@ class CoupledOutputs(MeshAnalysis):
 
     # -- point quantities ----------------------------------------------------------------
     def point_values(self, step: Step) -> dict[str, np.ndarray]:
+        """Temperature, plastic strain, stresses and plastic power at the material points (kept in the step)."""
+        if "points" not in step.state:
+            step.state["points"] = self._point_values(step)
+        return step.state["points"]
+
+    def _point_values(self, step: Step) -> dict[str, np.ndarray]:
         s = step.state
         st: CoupledState = s["state"]
         terms = s["terms"]
         if terms is None:  # the initial state: unstressed
             m = self.disc.points.count
             sig = np.zeros((m, 3, 3))
-            T = st.store["T_prev"]
+            T = st.store["T_prev"].copy()  # copies: the store is committed in place by later steps
             power = np.zeros(m)
         else:
-            sig = cauchy(terms.update.P, terms.F)
+            sig = terms.update.cauchy(terms.F)
             T = terms.T
             power = terms.update.plastic_work / max(s["dt"], 1e-300)
-        return {"T_K": T, "eq_plastic_strain": st.store["p"], "von_mises_Pa": von_mises(sig),
+        return {"T_K": T, "eq_plastic_strain": st.store["p"].copy(), "von_mises_Pa": von_mises(sig),
                 "pressure_Pa": -np.trace(sig, axis1=1, axis2=2) / 3.0, "plastic_power_W_m3": power,
                 "stress_Pa": sig}
 

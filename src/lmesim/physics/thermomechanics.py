@@ -105,7 +105,8 @@ class CoupledBody:
         # thermal residual of a 100 K change on the largest point's capacity (J/K); the Newton
         # tolerance is relative to max(actual scale, floor)
         mat = update.material
-        size = self.weight * _mean_abs_gradient(sf, self.rows)
+        size = self.weight * _mean_abs_gradient(sf, self.rows)  # (m,) w |G|, m^2: force per stress
+        self._force_size = size
         self.force_floor = float(1e-4 * mat.shear_modulus_Pa * size.max(initial=0.0))
         T_ref = mat.reference_temperature_K
         capacity = mat.density_kg_m3 * mat.heat_capacity_J_kgK / T_ref  # J/(m^3 K^2)
@@ -212,7 +213,7 @@ class CoupledBody:
         conduction_part = w[rows] * np.einsum("ek,ek->e", flux_coef[rows], sf.grads)
         residual[self.T_dofs] = np.bincount(sf.indices, capacity_part + conduction_part, minlength=self.n_nodes)
         # per-point magnitudes: |P| |G| w and |dW/dT| w (J/K), to scale the convergence tests
-        force_scale = float(np.max(np.abs(res.P).max(axis=(1, 2)) * w * _mean_abs_gradient(sf, rows), initial=0.0))
+        force_scale = float(np.max(np.abs(res.P).max(axis=(1, 2)) * self._force_size, initial=0.0))
         heat_scale = float(max(np.max(np.abs(capacity_part), initial=0.0), np.max(np.abs(conduction_part),
                                                                                    initial=0.0)))
         terms = BodyTerms(float(np.dot(w, value)), residual, force_scale, heat_scale, None, F, Tp, gT, res)

@@ -78,6 +78,14 @@ class Constraints:
                 mask[g.dofs] = True
         return mask
 
+    def holds(self, mode: np.ndarray) -> bool:
+        """Whether the constraints stop the motion ``mode`` (N,): a prescribed dof moves in it, or a
+        tied group's dofs would have to move apart (a group moves as one)."""
+        scale = float(np.abs(mode).max(initial=0.0))
+        if scale == 0.0 or float(np.abs(mode[self.prescribed()]).max(initial=0.0)) > 1e-12 * scale:
+            return True
+        return any(np.ptp(mode[g.dofs]) > 1e-12 * scale for g in self.groups)
+
     def matrix(self) -> sp.csr_matrix:
         """``T`` (N, nq): identity on free dofs, one column of ones per force-driven group."""
         if self._t is not None:

@@ -105,12 +105,19 @@ class CoupledProblem:
         self._h = np.zeros(self._qw.size)
         for c in self.convection:
             self._h[c.points] += c.coefficient
+        self._u_mask = np.zeros(self.body.size, dtype=bool)  # (N,) the displacement dofs
+        self._u_mask[self.body.u_dofs] = True
         # every temperature prescribed (isothermal runs): the u-T and T-T blocks drop out of the reduction
         self.body.thermal_blocks = bool(self._q_heat.any())
 
     @property
     def dynamic(self) -> bool:
         return self.mass is not None
+
+    def full_dof(self, q_index: int) -> int:
+        """A dof (of the full vector) that the reduced unknown q_index drives, or -1."""
+        rows = self._t.getcol(q_index).tocoo().row
+        return int(rows[0]) if rows.size else -1
 
     def reduce(self, z: np.ndarray) -> np.ndarray:
         """The reduced unknowns q (nq,) of a full dof vector z (N,) (a group's mean for tied dofs)."""
@@ -170,8 +177,7 @@ class CoupledProblem:
             heat = state.store["heat_rate"] * state.last_dt + (0.0 if heat is None else heat)
         f_ext = self.dead_load(t1)
         g_masters = self.constraints.master_loads(t1)
-        u_mask = np.zeros(body.size, dtype=bool)
-        u_mask[body.u_dofs] = True
+        u_mask = self._u_mask
         c_mass = 4.0 / dt**2
         inert_base = None
         if self.dynamic:
@@ -223,8 +229,7 @@ class CoupledProblem:
         store = state.store  # committed in place: a rejected step never reaches here
         res = terms.update
         body.update.commit(store, terms.F, terms.T, res)
-        u_mask = np.zeros(body.size, dtype=bool)
-        u_mask[body.u_dofs] = True
+        u_mask = self._u_mask
         if self.dynamic:
             a1 = np.where(u_mask, 4.0 / dt**2 * (z1 - state.z - dt * state.v) - state.a, 0.0)
             v1 = np.where(u_mask, state.v + 0.5 * dt * (state.a + a1), 0.0)

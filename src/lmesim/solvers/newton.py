@@ -83,7 +83,8 @@ class Evaluation:
 class NewtonReport:
     """reason : one of converged, diverged, stalled, constitutive failure, linear solve failed;
     iterations; history : [(mechanical, thermal)] scaled residual norms per iterate;
-    ratios : successive ratios of the combined norm; message : why it stopped (failures)."""
+    increments : largest entry of each accepted Newton increment; message : why it stopped
+    (failures); worst : index of the reduced unknown with the largest scaled residual."""
 
     reason: str
     iterations: int

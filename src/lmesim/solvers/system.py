@@ -80,15 +80,7 @@ class ConstrainedSystem:
         return reduced_modes(self._t, modes)
 
     def _free_modes(self, modes: Mapping[str, np.ndarray]) -> list[str]:
-        prescribed = self.constraints.prescribed()
-        admissible = {}
-        for name, r in modes.items():
-            scale = float(np.abs(r).max(initial=0.0))
-            if scale == 0.0 or float(np.abs(r[prescribed]).max(initial=0.0)) > 1e-12 * scale:
-                continue  # a constraint holds this mode
-            if any(np.ptp(r[g.dofs]) > 1e-12 * scale for g in self.constraints.groups):
-                continue  # a tied group cannot follow it
-            admissible[name] = r
+        admissible = {name: r for name, r in modes.items() if not self.constraints.holds(r)}
         return null_modes(self.matrix, admissible)
 
     def solve(self, rhs: np.ndarray, t: float = 0.0) -> np.ndarray:
