@@ -4,8 +4,10 @@ A P265GH cylinder (axisymmetric, conduction on, quasi-static) strained into plas
 about 1e4 and 1e5 unknowns (u_r, u_z, T per node). One iteration is: the constitutive update
 at every material point, the residual (internal forces and thermal residual), the tangent
 (u-u, u-T, T-T blocks into the pattern, plus the constraint reduction), and the linear solve
-of the symmetric indefinite tangent (SuperLU, the default; an AMG-Krylov solve needs a
-definite matrix). Run: ``python benchmarks/bench_coupled.py [--sizes 1e4 1e5]``.
+of the symmetric indefinite tangent: "direct" (MKL PARDISO, symmetric indefinite, where it is
+installed and the system has at least 2,500 unknowns; SuperLU otherwise), with SuperLU's
+factorisation timed beside it (an AMG-Krylov solve needs a definite matrix).
+Run: ``python benchmarks/bench_coupled.py [--sizes 1e4 1e5]``.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from lmesim.geometry.nodesets import rz_section_nodes
 from lmesim.materials.presets import p265gh_convection_test
 from lmesim.materials.state import ConstitutiveUpdate
 from lmesim.physics.thermomechanics import CoupledBody
-from lmesim.solvers.linear import DirectSolver, checked_solve
+from lmesim.solvers.linear import DirectSolver, checked_solve, direct_solver
 
 
 def _best(f, repeat=3):
@@ -70,12 +72,14 @@ def run(target: float) -> dict[str, float]:
     t_reduce, kq = _best(lambda: k[free][:, free].tocsc())
     scale = 1.0 / np.sqrt(np.abs(kq.diagonal()))  # the Newton solve's symmetric scaling (solvers/newton.py)
     ks = (sp.diags(scale) @ kq @ sp.diags(scale)).tocsc()
-    t_factor, lu = _best(lambda: DirectSolver().factorize(ks), repeat=2)
+    solver = direct_solver(ks.shape[0], symmetric=True, definite=False)
+    t_factor, lu = _best(lambda: solver.factorize(ks), repeat=2)
+    t_superlu, _ = _best(lambda: DirectSolver().factorize(ks), repeat=2) if solver.name != "superlu" else (t_factor, 0)
     rhs = -terms.residual[free] * scale
     t_solve, _ = _best(lambda: checked_solve(lu, ks, rhs, "bench"))
     return {"unknowns": body.size, "points": disc.points.count, "basis_s": t_basis, "pattern_s": t_pattern,
             "update_s": t_update, "residual_s": t_eval - t_update, "tangent_s": t_tangent + t_reduce,
-            "factor_s": t_factor, "solve_s": t_solve,
+            "factor_s": t_factor, "solve_s": t_solve, "solver": solver.name, "superlu_factor_s": t_superlu,
             "iteration_s": t_eval + t_tangent + t_reduce + t_factor + t_solve}
 
 
@@ -85,12 +89,14 @@ def main() -> None:
     args = parser.parse_args()
     print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS', 'all')}")
-    print("| unknowns | points | update s | residual s | tangent s | factorise s | solve s | iteration s |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| unknowns | points | update s | residual s | tangent s | solver | factorise s | solve s | iteration s "
+          "| SuperLU factorise s |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for size in args.sizes:
         r = run(size)
         print(f"| {r['unknowns']} | {r['points']} | {r['update_s']:.3f} | {r['residual_s']:.3f} | "
-              f"{r['tangent_s']:.3f} | {r['factor_s']:.3f} | {r['solve_s']:.3f} | {r['iteration_s']:.3f} |",
+              f"{r['tangent_s']:.3f} | {r['solver']} | {r['factor_s']:.3f} | {r['solve_s']:.3f} | "
+              f"{r['iteration_s']:.3f} | {r['superlu_factor_s']:.3f} |",
               flush=True)
 
 

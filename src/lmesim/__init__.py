@@ -9,9 +9,18 @@ neither the application layer nor matplotlib, meshio or tqdm. Bad input raises a
 a summary with ``status = "failed"``.
 """
 
+import os
 from typing import Any
 
 __version__ = "0.1.0"
+
+# Idle OpenMP threads sleep instead of spinning (libgomp runs numba's parallel kernels,
+# Intel's runtime runs MKL PARDISO): spinning numba workers took the cores from PARDISO
+# (0.50 s against 0.33 s per factorisation of 9,900 coupled unknowns on 2 cores), and the
+# kernels themselves lose nothing measurable. Set before the first parallel region starts
+# the thread pools; an explicit setting in the environment wins.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+os.environ.setdefault("KMP_BLOCKTIME", "0")
 
 from lmesim.core.errors import CaseError, InputError, LmesimError, SolverError
 

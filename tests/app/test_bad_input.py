@@ -414,7 +414,7 @@ add("time_capacity_matrix_unknown", sub("transient", "dt_s = 10.0", 'dt_s = 10.0
 add("time_growth_in_point_case", sub("point", "dt_s = 1.0e-3", "dt_s = 1.0e-3\ngrowth = 1.1"), "growth")
 
 # -- [solver] (linear solver choice: thermal_steady, thermal_transient, elastic_static) -------------
-add("solver_linear_solver_unknown", STEADY + '\n[solver]\nlinear_solver = "pardiso"\n', "linear_solver", "auto")
+add("solver_linear_solver_unknown", STEADY + '\n[solver]\nlinear_solver = "mumps"\n', "linear_solver", "auto")
 add("solver_linear_solver_empty", TRANSIENT + '\n[solver]\nlinear_solver = ""\n', "linear_solver")
 add("solver_linear_solver_number", ELASTIC + "\n[solver]\nlinear_solver = 1\n", "linear_solver")
 add("solver_linear_solver_list", STEADY + '\n[solver]\nlinear_solver = ["amg"]\n', "linear_solver")
@@ -586,6 +586,12 @@ for key, value, words in (("dt_s", "nan", ("dt_s",)), ("dt_s", "inf", ("dt_s",))
     add(f"coupled_time_{key}_{name}".replace(".", "_").replace("-", "minus"),
         sub("coupled", "dt_s = 0.5", "dt_s = 0.5\n" + f"{key} = {value}" if key != "dt_s" else f"dt_s = {value}"),
         *words)
+add("coupled_linear_solver_amg", sub("coupled", "newton_tol = 1e-8", 'newton_tol = 1e-8\nlinear_solver = "amg"'),
+    "linear_solver", "superlu")
+add("coupled_linear_solver_number", sub("coupled", "newton_tol = 1e-8", "newton_tol = 1e-8\nlinear_solver = 2"),
+    "linear_solver")
+add("coupled_linear_solver_empty", sub("coupled", "newton_tol = 1e-8", 'newton_tol = 1e-8\nlinear_solver = ""'),
+    "linear_solver")
 add("coupled_dynamics_mode_unknown", sub("coupled", 'mode = "quasi_static"', 'mode = "explicit"'), "mode",
     "quasi_static")
 add("coupled_dynamics_mass_unknown",

@@ -16,10 +16,13 @@ from lmesim.solvers.elastic import ElasticProblem, RigidPlaten, rigid_modes
 from lmesim.solvers.linear import (
     AUTO_AMG_MIN_UNKNOWNS,
     AUTO_AMG_MIN_UNKNOWNS_REUSED,
+    PARDISO_MIN_UNKNOWNS,
     AMGSolver,
     DirectSolver,
+    PardisoSolver,
     checked_solve,
     make_solver,
+    pardiso_available,
 )
 from lmesim.solvers.system import ConstrainedSystem
 from lmesim.solvers.thermal import ThermalProblem
@@ -124,19 +127,92 @@ def test_amg_zero_rhs_gives_zero():
     assert not AMGSolver().factorize(a).solve(np.zeros(50)).any()
 
 
+#: what "direct" gives on this machine to a large system
+DIRECT = "pardiso" if pardiso_available() else "superlu"
+needs_pardiso = pytest.mark.skipif(not pardiso_available(), reason="MKL PARDISO (pypardiso) not installed")
+
+
 def test_automatic_choice_by_size_and_definiteness():
-    assert make_solver("auto", AUTO_AMG_MIN_UNKNOWNS - 1).name == "superlu"
+    assert make_solver("auto", AUTO_AMG_MIN_UNKNOWNS - 1).name == DIRECT
+    assert make_solver("auto", PARDISO_MIN_UNKNOWNS - 1).name == "superlu"  # PARDISO's overhead dominates
+    assert make_solver("auto", None).name == "direct"  # chosen per matrix
     assert make_solver("auto", AUTO_AMG_MIN_UNKNOWNS).name == "amg"
-    assert make_solver("auto", 10 * AUTO_AMG_MIN_UNKNOWNS, definite=False).name == "superlu"
-    assert make_solver("auto", AUTO_AMG_MIN_UNKNOWNS_REUSED - 1, reused=True).name == "superlu"
+    assert make_solver("auto", 10 * AUTO_AMG_MIN_UNKNOWNS, definite=False).name == DIRECT
+    assert make_solver("auto", AUTO_AMG_MIN_UNKNOWNS_REUSED - 1, reused=True).name == DIRECT
     assert make_solver("auto", AUTO_AMG_MIN_UNKNOWNS_REUSED, reused=True).name == "amg"
-    assert make_solver("direct", 10 * AUTO_AMG_MIN_UNKNOWNS).name == "superlu"
+    assert make_solver("direct", 10 * AUTO_AMG_MIN_UNKNOWNS).name == DIRECT
+    assert make_solver("superlu", 10).name == "superlu"
     assert make_solver("amg", 10).name == "amg"
     assert make_solver("amg", 10, symmetric=False).symmetric is False
     assert make_solver("amg", 10, definite=False).symmetric is False  # no CG on an indefinite matrix
     assert make_solver("amg", 10, tol=1e-12).tol == 1e-12
-    with pytest.raises(ValueError, match="unknown linear solver 'pardiso'"):
+    with pytest.raises(ValueError, match="unknown linear solver 'mumps'"):
+        make_solver("mumps", 10)
+
+
+def test_pardiso_refused_clearly_where_mkl_is_missing(monkeypatch):
+    monkeypatch.setattr(linear, "_PARDISO_AVAILABLE", False)
+    with pytest.raises(ValueError, match="needs MKL PARDISO: pip install pypardiso"):
         make_solver("pardiso", 10)
+    assert make_solver("direct", 10 * PARDISO_MIN_UNKNOWNS).name == "superlu"  # "direct" falls back
+
+
+def _saddle(n_u=60, n_t=30, seed=4):
+    """A symmetric quasi-definite matrix [[A, B], [B^T, -C]] like the coupled u-T tangent."""
+    rng = np.random.default_rng(seed)
+    a = sp.diags([-1.0, 2.5, -1.0], [-1, 0, 1], shape=(n_u, n_u))
+    c = sp.diags([-0.3, 1.0, -0.3], [-1, 0, 1], shape=(n_t, n_t))
+    b = sp.random(n_u, n_t, density=0.1, random_state=rng)
+    return sp.bmat([[a, b], [b.T, -c]]).tocsr()
+
+
+@needs_pardiso
+@pytest.mark.parametrize("kind", ["spd", "indefinite", "nonsymmetric"])
+def test_pardiso_agrees_with_superlu(kind):
+    rng = np.random.default_rng(2)
+    if kind == "spd":
+        a = sp.diags([-1.0, 2.05, -1.0], [-1, 0, 1], shape=(300, 300)).tocsr()
+        solver = PardisoSolver(symmetric=True, definite=True)
+    elif kind == "indefinite":
+        a = _saddle()
+        solver = PardisoSolver(symmetric=True, definite=False)
+    else:
+        a = (sp.diags([-1.3, 2.05, -0.7], [-1, 0, 1], shape=(300, 300)) + sp.random(300, 300, 0.01, random_state=rng)
+             + 3 * sp.eye(300)).tocsr()
+        solver = PardisoSolver(symmetric=False)
+    rhs = rng.standard_normal((a.shape[0], 2))
+    x = checked_solve(solver.factorize(a), a, rhs, "test", tol=1e-12)
+    _close(x, DirectSolver().factorize(a.tocsc()).solve(rhs), 1e-10)
+    x1 = checked_solve(solver.factorize(a), a, rhs[:, 0], "test", tol=1e-12)
+    assert x1.shape == (a.shape[0],)
+
+
+@needs_pardiso
+def test_pardiso_uses_only_the_upper_triangle_of_a_symmetric_matrix():
+    """The symmetric types read the upper triangle: an asymmetric lower part must not change the result."""
+    a = _saddle()
+    lower_changed = sp.triu(a) + sp.tril(2.0 * a, k=-1)
+    rhs = np.ones(a.shape[0])
+    x = PardisoSolver(symmetric=True, definite=False).factorize(lower_changed).solve(rhs)
+    _close(x, DirectSolver().factorize(a.tocsc()).solve(rhs), 1e-10)
+    # and the non-symmetric type does see it
+    y = PardisoSolver(symmetric=False).factorize(lower_changed).solve(rhs)
+    assert np.abs(y - x).max() > 1e-3 * np.abs(x).max()
+
+
+@needs_pardiso
+def test_pardiso_spd_type_refuses_an_indefinite_matrix():
+    # (a singular matrix is named before it is factorised: ConstrainedSystem's null_modes)
+    with pytest.raises(SolverError, match="PARDISO"):
+        checked_solve(PardisoSolver(symmetric=True, definite=True).factorize(_saddle()), _saddle(),
+                      np.ones(90), "test")
+
+
+@needs_pardiso
+def test_pardiso_handles_structurally_missing_diagonal_entries():
+    a = sp.csr_matrix(np.array([[0.0, 1.0], [1.0, 0.0]]))  # no stored diagonal
+    x = checked_solve(PardisoSolver(symmetric=True, definite=False).factorize(a), a, np.array([2.0, 3.0]), "test")
+    np.testing.assert_allclose(x, [3.0, 2.0])
 
 
 def test_auto_solver_of_a_small_problem_is_direct():
@@ -145,11 +221,22 @@ def test_auto_solver_of_a_small_problem_is_direct():
     assert problem.steady_system().solver.name == "superlu"
 
 
+@needs_pardiso
+def test_direct_by_size_picks_per_matrix(monkeypatch):
+    chooser = make_solver("direct", None, symmetric=True, definite=False)
+    a = _saddle()
+    assert isinstance(chooser.factorize(a), linear._SuperLU)  # noqa: SLF001 -- 90 unknowns
+    monkeypatch.setattr(linear, "PARDISO_MIN_UNKNOWNS", 50)
+    f = chooser.factorize(a)
+    assert isinstance(f, linear._Pardiso)  # noqa: SLF001
+    _close(f.solve(np.ones(90)), DirectSolver().factorize(a.tocsc()).solve(np.ones(90)), 1e-10)
+
+
 def test_auto_keeps_the_direct_solver_longer_for_the_reused_step_matrix(monkeypatch):
     monkeypatch.setattr(linear, "AUTO_AMG_MIN_UNKNOWNS", 1)
     problem = _thermal("auto")
     assert problem.steady_system().solver.name == "amg"
-    assert problem.transient_system(10.0).solver.name == "superlu"
+    assert problem.transient_system(10.0).solver.name == "superlu"  # (a few hundred unknowns)
 
 
 def test_constrained_system_passes_group_means_as_near_null_space():
@@ -210,3 +297,15 @@ def test_cache_is_least_recently_used():
 def test_cache_size_below_one_is_refused():
     with pytest.raises(ValueError, match="max_factorizations"):
         _thermal("direct", max_factorizations=0)
+
+
+def test_case_key_refuses_pardiso_where_mkl_is_missing(monkeypatch):
+    from lmesim.analyses.solver_keys import linear_solver_choice
+
+    check = linear_solver_choice("direct", "superlu", "pardiso")
+    assert check("superlu") is None
+    assert "one of direct, superlu, pardiso" in check("amg")
+    monkeypatch.setattr(linear, "_PARDISO_AVAILABLE", False)
+    assert "pip install pypardiso" in check("pardiso")
+    monkeypatch.setattr(linear, "_PARDISO_AVAILABLE", True)
+    assert check("pardiso") is None

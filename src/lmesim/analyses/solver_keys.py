@@ -2,7 +2,8 @@
 
 An analysis declares ``"solver": SOLVER`` in its sections (or merges
 :data:`LINEAR_SOLVER_KEYS` into a ``[solver]`` section of its own, e.g. with Newton
-tolerances) and builds its solvers with :func:`solver_options`. ``"auto"`` picks SuperLU
+tolerances) and builds its solvers with :func:`solver_options`. ``"auto"`` picks the direct
+solver (PARDISO, or SuperLU where MKL is missing)
 below :data:`~lmesim.solvers.linear.AUTO_AMG_MIN_UNKNOWNS` unknowns and AMG-preconditioned
 CG above, for symmetric positive definite systems; an analysis whose matrix is indefinite
 (a coupled u-T tangent) passes ``definite=False`` to
@@ -11,20 +12,39 @@ CG above, for symmetric positive definite systems; an analysis whose matrix is i
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 from lmesim.core.schema import Key, in_range, one_of
-from lmesim.solvers.linear import AMG_TOL, AUTO_AMG_MIN_UNKNOWNS, LINEAR_SOLVERS
+from lmesim.solvers.linear import AMG_TOL, AUTO_AMG_MIN_UNKNOWNS, LINEAR_SOLVERS, pardiso_available
 
 #: Tightest and loosest accepted ``amg_tol``: below 1e-14 round-off stops the iteration short
 #: of it; above 1e-8 the solution can fail the residual check of every solve.
 AMG_TOL_RANGE = (1e-14, 1e-8)
 
+
+
+def linear_solver_choice(*choices: str) -> Callable[[Any], str | None]:
+    """One of ``choices``; "pardiso" only where MKL PARDISO can be loaded (so ``check`` refuses it)."""
+    named = one_of(*choices)
+
+    def check(v: Any) -> str | None:
+        if (message := named(v)) is not None:
+            return message
+        if v == "pardiso" and not pardiso_available():
+            return "needs MKL PARDISO, which is not installed here (pip install pypardiso; x86-64 only)"
+        return None
+    return check
+
+
+#: what "direct" means, for the key descriptions
+DIRECT_DOC = "direct (MKL PARDISO where installed, else SuperLU) | superlu | pardiso"
+
 LINEAR_SOLVER_KEYS: dict[str, Key] = {
-    "linear_solver": Key(str, "auto", f"auto (SuperLU below {AUTO_AMG_MIN_UNKNOWNS:,} unknowns or for an indefinite "
-                         "matrix, AMG above) | direct (SuperLU) | amg (pyamg smoothed aggregation preconditioning "
+    "linear_solver": Key(str, "auto", f"auto (direct below {AUTO_AMG_MIN_UNKNOWNS:,} unknowns or for an indefinite "
+                         f"matrix, AMG above) | {DIRECT_DOC} | amg (pyamg smoothed aggregation preconditioning "
                          "CG; BiCGStab/GMRES with the non-symmetric test-side correction)",
-                         one_of(*LINEAR_SOLVERS)),
+                         linear_solver_choice(*LINEAR_SOLVERS)),
     "amg_tol": Key(float, AMG_TOL, "relative residual |A x - b| / |b| (2-norm) at which the AMG iteration stops, "
                    f"in [{AMG_TOL_RANGE[0]:g}, {AMG_TOL_RANGE[1]:g}] (used when AMG is chosen)",
                    in_range(*AMG_TOL_RANGE, closed=True)),

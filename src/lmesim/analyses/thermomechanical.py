@@ -21,6 +21,7 @@ from lmesim.analyses.checkpointkeys import CHECKPOINT
 from lmesim.analyses.common import BASIS, GEOMETRY, PROBE, REGION
 from lmesim.analyses.material_keys import MATERIAL
 from lmesim.analyses.material_point import build_material
+from lmesim.analyses.solver_keys import DIRECT_DOC, linear_solver_choice
 from lmesim.analyses.thermal import THERMAL_BCS
 from lmesim.analyses.thermomechanical_outputs import CoupledOutputs
 from lmesim.analyses.timekeys import MAX_STEPS
@@ -35,6 +36,7 @@ from lmesim.physics.thermomechanics import CoupledBody
 from lmesim.solvers.adaptive import StepControl, march
 from lmesim.solvers.constraints import Constraints, TiedGroup
 from lmesim.solvers.coupled import CoupledProblem, CoupledState
+from lmesim.solvers.linear import make_solver
 from lmesim.solvers.newton import NewtonSettings
 
 log = logging.getLogger(__name__)
@@ -90,6 +92,8 @@ SOLVER = {
                       "[1e-14, 1e-3]", in_range(1e-14, 1e-3, closed=True)),
     "max_iterations": Key(int, 25, "Newton iterations per step before the step is cut", at_least(2)),
     "line_search": Key(bool, True, "backtracking line search on the residual norm"),
+    "linear_solver": Key(str, "direct", f"solver of the symmetric indefinite tangent: {DIRECT_DOC} "
+                         "(AMG needs a definite matrix)", linear_solver_choice("direct", "superlu", "pardiso")),
 }
 
 INITIAL = {
@@ -272,7 +276,8 @@ class Thermomechanical(CoupledOutputs):
         settings = NewtonSettings(tol=s["newton_tol"], max_iterations=s["max_iterations"],
                                   line_search=s["line_search"])
         self.problem = CoupledProblem(self.body, self.constraints, self._dead_load, self._fluxes, self._convection,
-                                      mass, settings)
+                                      mass, settings,
+                                      make_solver(s["linear_solver"], symmetric=True, definite=False))
         t = case["time"]
         self.control = StepControl(t["dt_s"], t["dt_min_s"], t["dt_max_s"], t["growth"], t["cut"])
 

@@ -7,9 +7,10 @@ fails with a :class:`~lmesim.core.errors.SolverError` instead of returning
 displacements of 1e11 m. :func:`null_modes` names the rigid modes (or the uniform
 temperature) that the constraints leave free, before anything is factorised.
 
-Two solvers implement the interface: :class:`DirectSolver` (SuperLU) and
-:class:`AMGSolver` (pyamg smoothed aggregation preconditioning CG, or BiCGStab/GMRES for
-non-symmetric matrices). :func:`make_solver` picks one by name, ``"auto"`` by size:
+Three solvers implement the interface: :class:`DirectSolver` (SuperLU),
+:class:`PardisoSolver` (MKL PARDISO, the direct solver wherever MKL is installed: 2-5x
+faster, multithreaded) and :class:`AMGSolver` (pyamg smoothed aggregation preconditioning
+CG, or BiCGStab/GMRES for non-symmetric matrices). :func:`make_solver` picks one by name, ``"auto"`` by size:
 direct below :data:`AUTO_AMG_MIN_UNKNOWNS` unknowns or for indefinite matrices, AMG
 above (the crossover measured in docs/performance.md, "Linear solvers").
 
@@ -22,6 +23,8 @@ node's coefficient is the field value there.
 from __future__ import annotations
 
 import logging
+import os
+import weakref
 from collections.abc import Mapping
 from typing import Protocol
 
@@ -80,6 +83,131 @@ class DirectSolver:
         return _SuperLU(lu)
 
 
+class _Pardiso:
+    """One MKL PARDISO factorisation (its memory is released with the object)."""
+
+    def __init__(self, handle, matrix: sp.csr_matrix):
+        self._handle = handle
+        self._a = matrix  # the matrix as factorised (upper triangle for the symmetric types)
+        self._release = weakref.finalize(self, handle.free_memory, True)
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        from pypardiso.pardiso_wrapper import PyPardisoError
+
+        try:
+            return self._handle.solve(self._a, np.asarray(rhs, dtype=float))
+        except PyPardisoError as exc:
+            raise SolverError(f"PARDISO solve failed ({exc})") from None
+
+
+#: PARDISO's matrix types: real symmetric positive definite, real symmetric indefinite
+#: (Bunch-Kaufman pivoting), real non-symmetric.
+PARDISO_SPD, PARDISO_SYMMETRIC_INDEFINITE, PARDISO_NONSYMMETRIC = 2, -2, 11
+
+
+def pardiso_available() -> bool:
+    """Whether MKL PARDISO (the ``pypardiso`` package and its ``mkl`` runtime) can be loaded."""
+    global _PARDISO_AVAILABLE
+    if _PARDISO_AVAILABLE is None:
+        try:
+            import pypardiso
+
+            probe = pypardiso.PyPardisoSolver()  # finds and loads libmkl_rt
+            # its search runs ldconfig (0.2 s); later handles load the library found by name
+            os.environ.setdefault("PYPARDISO_MKL_RT", probe.libmkl._name)
+            _PARDISO_AVAILABLE = True
+        except (ImportError, OSError) as exc:
+            log.debug("MKL PARDISO not available (%s); the direct solver is SuperLU", exc)
+            _PARDISO_AVAILABLE = False
+    return _PARDISO_AVAILABLE
+
+
+_PARDISO_AVAILABLE: bool | None = None
+
+
+class PardisoSolver:
+    """MKL PARDISO (through pypardiso): a multithreaded supernodal direct solver.
+
+    On the coupled u-T tangent of 9,834 unknowns (benchmarks/bench_coupled.py) it
+    factorises in 0.23 s against SuperLU's 0.56 s, and its symmetric types store and
+    factorise only the upper triangle (docs/performance.md, "Direct solvers").
+
+    Parameters
+    ----------
+    symmetric : the matrix is symmetric: its upper triangle is factorised, as positive
+        definite (Cholesky) when ``definite`` and as indefinite (Bunch-Kaufman) otherwise
+    definite : the symmetric matrix is positive definite (conduction, elasticity)
+    """
+
+    name = "pardiso"
+
+    def __init__(self, symmetric: bool = True, definite: bool = True):
+        self.symmetric = symmetric
+        self.definite = definite
+
+    @property
+    def matrix_type(self) -> int:
+        if not self.symmetric:
+            return PARDISO_NONSYMMETRIC
+        return PARDISO_SPD if self.definite else PARDISO_SYMMETRIC_INDEFINITE
+
+    def factorize(self, matrix: sp.spmatrix) -> Factorization:
+        import pypardiso
+        from pypardiso.pardiso_wrapper import PyPardisoError
+
+        pardiso_available()  # remembers where libmkl_rt is
+        n = matrix.shape[0]
+        coo = (sp.triu(matrix) if self.symmetric else sp.coo_matrix(matrix)).tocoo()
+        # PARDISO wants every diagonal entry stored (zeros too) and no empty row
+        diag = np.arange(n)
+        a = sp.csr_matrix((np.concatenate([coo.data, np.zeros(n)]),
+                           (np.concatenate([coo.row, diag]), np.concatenate([coo.col, diag]))), shape=(n, n))
+        a.sum_duplicates()
+        a.sort_indices()
+        handle = pypardiso.PyPardisoSolver(mtype=self.matrix_type)
+        try:
+            handle.factorize(a)
+        except PyPardisoError as exc:
+            handle.free_memory(everything=True)
+            raise SolverError(f"singular system (PARDISO: {exc}); is the body held against rigid motion "
+                              "and is its temperature level fixed?") from None
+        return _Pardiso(handle, a)
+
+
+#: "direct" uses PARDISO from this many unknowns on: below it SuperLU is faster, PARDISO's
+#: symbolic analysis and call overhead costing more than its factorisation saves (coupled
+#: u-T tangent: 0.013 s against 0.026 s at 940 unknowns, 0.069 s against 0.058 s at 2,934;
+#: docs/performance.md, "Direct solvers").
+PARDISO_MIN_UNKNOWNS = 2_500
+
+
+class _DirectBySize:
+    """"direct" for matrices of sizes not known in advance (Newton tangents): chosen per matrix."""
+
+    name = "direct"
+
+    def __init__(self, symmetric: bool, definite: bool):
+        self.symmetric = symmetric
+        self.definite = definite
+
+    def factorize(self, matrix: sp.spmatrix) -> Factorization:
+        return direct_solver(matrix.shape[0], self.symmetric, self.definite).factorize(matrix)
+
+
+def direct_solver(n_unknowns: int | None = None, symmetric: bool = True, definite: bool = True) -> LinearSolver:
+    """The fastest direct solver installed for ``n_unknowns`` unknowns.
+
+    :class:`PardisoSolver` from :data:`PARDISO_MIN_UNKNOWNS` unknowns on where MKL is
+    installed, :class:`DirectSolver` (SuperLU) otherwise. With ``n_unknowns=None`` the
+    choice is made for each matrix factorised.
+    """
+    if n_unknowns is None:
+        return _DirectBySize(symmetric, definite)
+    if n_unknowns >= PARDISO_MIN_UNKNOWNS and pardiso_available():
+        return PardisoSolver(symmetric=symmetric, definite=definite)
+    return DirectSolver()
+
+
 #: Default relative residual ``|A x - b|_2 / |b|_2`` at which the AMG-preconditioned Krylov
 #: iteration stops. 1e-10 leaves the solution within about 1e-12 (relative) of SuperLU's on
 #: the conduction and elasticity matrices of benchmarks/bench_solvers.py, far inside
@@ -103,7 +231,7 @@ AUTO_AMG_MIN_UNKNOWNS = 20_000
 #: fill (3 GB at 1.7e5 unknowns, one factorisation per cached step size) is the limit.
 AUTO_AMG_MIN_UNKNOWNS_REUSED = 100_000
 
-LINEAR_SOLVERS = ("auto", "direct", "amg")
+LINEAR_SOLVERS = ("auto", "direct", "superlu", "pardiso", "amg")
 
 
 class _AMGFactorization:
@@ -202,29 +330,46 @@ class AMGSolver:
         return _AMGFactorization(a, hierarchy, self.symmetric, self.tol, self.maxiter)
 
 
-def make_solver(name: str = "auto", n_unknowns: int = 0, symmetric: bool = True, definite: bool = True,
+def make_solver(name: str = "auto", n_unknowns: int | None = None, symmetric: bool = True, definite: bool = True,
                 tol: float = AMG_TOL, reused: bool = False) -> LinearSolver:
     """The linear solver called ``name`` for a system of ``n_unknowns`` unknowns.
 
     Parameters
     ----------
-    name : "direct" (SuperLU), "amg" (:class:`AMGSolver`) or "auto": AMG for a definite
-        matrix of at least :data:`AUTO_AMG_MIN_UNKNOWNS` unknowns, direct otherwise
-    n_unknowns : size of the system to be factorised (after the constraints)
-    symmetric : the matrix is symmetric (CG) rather than only structurally so
+    name : "direct" (:func:`direct_solver`: PARDISO from :data:`PARDISO_MIN_UNKNOWNS`
+        unknowns on where MKL is installed, else SuperLU),
+        "superlu" (:class:`DirectSolver`), "pardiso" (:class:`PardisoSolver`), "amg"
+        (:class:`AMGSolver`) or "auto": AMG for a definite matrix of at least
+        :data:`AUTO_AMG_MIN_UNKNOWNS` unknowns, direct otherwise
+    n_unknowns : size of the system to be factorised (after the constraints); None when it is
+        not known in advance: "direct" then chooses for each matrix, "auto" is direct
+    symmetric : the matrix is symmetric (CG, a symmetric PARDISO type) rather than only
+        structurally so
     definite : the matrix is positive definite; an indefinite one (a coupled u-T
         tangent, a saddle point) always gets the direct solver from "auto"
     tol : the AMG relative residual (``[solver] amg_tol``)
     reused : the matrix is solved for many right-hand sides (time steps): "auto" keeps the
         direct solver up to :data:`AUTO_AMG_MIN_UNKNOWNS_REUSED` unknowns
+
+    Raises
+    ------
+    ValueError
+        for an unknown name, or "pardiso" where MKL PARDISO cannot be loaded.
     """
     if name not in LINEAR_SOLVERS:
         raise ValueError(f"unknown linear solver {name!r}: use one of {', '.join(LINEAR_SOLVERS)}")
     if name == "auto":
         threshold = AUTO_AMG_MIN_UNKNOWNS_REUSED if reused else AUTO_AMG_MIN_UNKNOWNS
-        name = "amg" if definite and n_unknowns >= threshold else "direct"
+        name = "amg" if definite and n_unknowns is not None and n_unknowns >= threshold else "direct"
     if name == "direct":
+        return direct_solver(n_unknowns, symmetric=symmetric, definite=definite)
+    if name == "superlu":
         return DirectSolver()
+    if name == "pardiso":
+        if not pardiso_available():
+            raise ValueError("linear_solver = \"pardiso\" needs MKL PARDISO: pip install pypardiso "
+                             "(x86-64 Linux and Windows)")
+        return PardisoSolver(symmetric=symmetric, definite=definite)
     return AMGSolver(symmetric=symmetric and definite, tol=tol)
 
 

@@ -19,7 +19,7 @@ import scipy.sparse as sp
 
 from lmesim.core.errors import SolverError
 from lmesim.materials.state import ConstitutiveError
-from lmesim.solvers.linear import DirectSolver, LinearSolver, checked_solve
+from lmesim.solvers.linear import LinearSolver, checked_solve, direct_solver
 
 log = logging.getLogger(__name__)
 
@@ -115,7 +115,7 @@ def newton(evaluate: Callable[[np.ndarray], Evaluation], q0: np.ndarray,
     when it does not converge (diverged, stalled, constitutive failure or a failed solve).
     """
     s = settings or NewtonSettings()
-    solver = solver or DirectSolver()
+    solver = solver or direct_solver(None, symmetric=True, definite=False)
     report = NewtonReport(STALLED, 0)
     q = np.array(q0, dtype=float)
     try:
