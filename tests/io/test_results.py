@@ -240,3 +240,90 @@ def test_a_path_below_a_file_is_refused(tmp_path):
 def test_empty_out_is_refused(value):
     with pytest.raises(OutputError, match="--out is empty"):
         check_output_dir(value)
+
+
+# -- buffered history (issue 9, item 5) ----------------------------------------------------
+_KILLED_RUN = """
+import os, signal, sys
+from lmesim.io.results import RunDirectory
+run = RunDirectory(sys.argv[1], ["a", "b"])
+for k in range({rows}):
+    run.record(float(k), [2.0 * k, 0.5])
+    if k == {sync_at}:
+        run.sync()  # a checkpoint: every row so far must be on disk
+os.kill(os.getpid(), signal.SIGKILL)
+"""
+
+
+def _killed(tmp_path: Path, rows: int, sync_at: int) -> list[list[float]]:
+    import subprocess
+    import sys
+
+    root = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-c", _KILLED_RUN.format(rows=rows, sync_at=sync_at), str(root)])
+    assert proc.returncode == -9
+    lines = (root / "history.csv").read_text().splitlines()
+    assert lines[0] == "time_s,a,b"
+    return [[float(v) for v in line.split(",")] for line in lines[1:]]
+
+
+def test_a_killed_run_keeps_all_but_the_last_buffered_rows_complete(tmp_path):
+    from lmesim.io.results import HISTORY_BUFFER_ROWS
+
+    rows = _killed(tmp_path, 1050, -1)
+    assert len(rows) >= 1050 - (HISTORY_BUFFER_ROWS - 1)
+    assert len(rows) < 1050  # buffered: the rows after the last full buffer are not written one by one
+    assert rows == [[float(k), 2.0 * k, 0.5] for k in range(len(rows))]  # complete rows, in order
+
+
+def test_a_killed_run_keeps_every_row_up_to_its_last_checkpoint(tmp_path):
+    rows = _killed(tmp_path, 250, 230)
+    assert len(rows) >= 231
+    assert rows == [[float(k), 2.0 * k, 0.5] for k in range(len(rows))]
+
+
+def test_finish_writes_the_buffered_rows(tmp_path):
+    run = RunDirectory(tmp_path / "r", ["a"])
+    for k in range(7):
+        run.record(float(k), [k + 0.25])
+    run.finish("completed", {"case": "c"})
+    lines = (tmp_path / "r" / "history.csv").read_text().splitlines()
+    assert lines == ["time_s,a"] + [f"{k:.10g},{k + 0.25:.10g}" for k in range(7)]
+
+
+# -- VTU frames ----------------------------------------------------------------------------
+def test_frames_read_back_with_their_geometry_and_fields(tmp_path):
+    import meshio
+
+    run = RunDirectory(tmp_path / "r", [])
+    frame = _frame(1.0)
+    run.write_frame(frame)
+    moved = _frame(2.0)
+    moved.points = moved.points + 0.125  # material points that move: their block is encoded again
+    moved.nodes = moved.nodes * 2.0
+    run.write_frame(moved)
+    for k, f in enumerate((frame, moved)):
+        pts = meshio.read(tmp_path / "r" / "fields" / f"points_{k:05d}.vtu")
+        np.testing.assert_array_equal(pts.points[:, :2], f.points)
+        np.testing.assert_array_equal(pts.points[:, 2], 0.0)
+        np.testing.assert_array_equal(pts.point_data["T_K"], f.point_data["T_K"])
+        np.testing.assert_array_equal(pts.point_data["flux_W_m2"][:, :2], f.point_data["flux_W_m2"])
+        assert pts.cells[0].type == "vertex" and pts.cells[0].data.ravel().tolist() == [0, 1]
+        nodes = meshio.read(tmp_path / "r" / "fields" / f"nodes_{k:05d}.vtu")
+        np.testing.assert_array_equal(nodes.points[:, :2], f.nodes)
+        assert nodes.cells[0].type == "triangle"
+        np.testing.assert_array_equal(nodes.cells[0].data, f.simplices)
+        np.testing.assert_array_equal(nodes.point_data["T_K"], f.node_data["T_K"])
+
+
+def test_unchanged_geometry_is_encoded_once(tmp_path, monkeypatch):
+    from lmesim.io import vtu
+
+    encoded = []
+    original = vtu.data_array
+    monkeypatch.setattr(vtu, "data_array", lambda name, *a, **k: encoded.append(name) or original(name, *a, **k))
+    run = RunDirectory(tmp_path / "r", [])
+    for k in range(4):
+        run.write_frame(_frame(float(k)))
+    assert encoded.count("Points") == 2 and encoded.count("connectivity") == 2  # nodes and points, once each
+    assert encoded.count("T_K") == 8

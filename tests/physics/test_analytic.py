@@ -35,3 +35,15 @@ def test_late_times_reach_the_imposed_temperature_and_the_insulated_face_is_flat
     h = 1e-6
     grad = (slab_step_temperature(L, t, L, ALPHA, T1, T0) - slab_step_temperature(L - h, t, L, ALPHA, T1, T0)) / h
     assert abs(grad) < 1e-2  # K/m, against about 1e3 K/m in the interior
+
+
+def test_slab_series_at_fixed_points_equals_the_full_evaluation():
+    from lmesim.physics.analytic import SlabStepSeries, slab_step_temperature
+
+    x = np.array([0.0, 0.05, 0.1, 0.2, 0.3])
+    alpha = 46.0 / (7850.0 * 500.0)
+    series = SlabStepSeries(x, 0.3, alpha, 293.15, 793.15)
+    np.testing.assert_array_equal(series(0.0), np.full(5, 293.15))
+    for t in (0.2, 5.0, 150.0, 160.0, 1000.0, 7200.0, 1e6):  # both sides of Fourier number 0.02 (t = 154 s)
+        np.testing.assert_allclose(series(t), slab_step_temperature(x, t, 0.3, alpha, 293.15, 793.15),
+                                   rtol=0.0, atol=1e-10)

@@ -25,7 +25,7 @@ from lmesim.core.case import time_value
 from lmesim.core.errors import InputError, SolverError
 from lmesim.core.outputs import FieldFrame, PlotRequest
 from lmesim.core.schema import REQUIRED, Key, at_least, non_negative, one_of, positive
-from lmesim.physics.analytic import slab_step_temperature
+from lmesim.physics.analytic import SlabStepSeries
 from lmesim.physics.conditions import BoundaryFlux, Convection, NodalValue
 from lmesim.solvers.stepping import time_grid
 from lmesim.solvers.thermal import ThermalProblem
@@ -100,7 +100,20 @@ class _Thermal(MeshAnalysis):
                                       m["conductivity_W_mK"], self._temps, self._fluxes, self._convs,
                                       lumped_capacity=lumped, **solver_options(self.case.get("solver")))
         self._max_err = 0.0
-        self._probe_x = self.probe_points()
+        self._at_points: tuple[np.ndarray, np.ndarray] | None = None
+        ref = self.case.get("reference")
+        self._exact = None
+        if ref and self.case.probes:  # the exact column at the probes only, sin(k_n x) once
+            alpha = m["conductivity_W_mK"] / ((m.get("density_kg_m3") or 1.0) * (m.get("heat_capacity_J_kgK") or 1.0))
+            self._exact = SlabStepSeries(self.probe_points()[:, 0], ref["length_m"], alpha, ref["initial_K"],
+                                         ref["imposed_K"])
+
+    def point_values(self, temp: np.ndarray) -> np.ndarray:
+        """The temperature at the material points (m,), K, computed once per field: the physical
+        check, the history row and the metrics of a step share it."""
+        if self._at_points is None or self._at_points[0] is not temp:
+            self._at_points = (temp, self.bb.sf.interpolate(temp))
+        return self._at_points[1]
 
     def describe(self) -> str:
         return f"{self.name}, {len(self.case.bcs)} boundary conditions, {len(self.case.probes)} probes"
@@ -112,11 +125,10 @@ class _Thermal(MeshAnalysis):
         the consistent capacity matrix at very small time steps, can drive it below. Such
         a result is not a temperature; the run stops with where and when instead.
         """
-        at_points = self.bb.sf.interpolate(temp)
-        values = np.concatenate([temp, at_points])
-        if not np.all(np.isfinite(values)):
+        at_points = self.point_values(temp)
+        low, high = min(float(temp.min()), float(at_points.min())), max(float(temp.max()), float(at_points.max()))
+        if not (np.isfinite(low) and np.isfinite(high)):  # a NaN propagates into min and max
             raise SolverError(f"non-finite temperature at {when}")
-        low, high = float(values.min()), float(values.max())
         if low <= 0.0:
             where = self._where(at_points, temp, np.argmin)
             raise SolverError(f"temperature {low:.4g} K at {where}, below absolute zero, at {when}: the linear "
@@ -146,20 +158,14 @@ class _Thermal(MeshAnalysis):
 
     def history_row(self, step: Step) -> list[float]:
         temp = step.state
-        values = list(self.probe_sf.interpolate(temp)) if self.probe_sf is not None else []
-        row = list(values)
-        ref = self.case.get("reference")
-        if ref:
-            m = self.case["material"]
-            alpha = m["conductivity_W_mK"] / (m["density_kg_m3"] * m["heat_capacity_J_kgK"])
-            t = step.time_s
-            exact = (slab_step_temperature(self._probe_x[:, 0], t, ref["length_m"], alpha, ref["initial_K"],
-                                           ref["imposed_K"]) if t > 0 else np.full(len(self._probe_x),
-                                                                                  ref["initial_K"]))
-            row += list(exact)
-            if t > 0 and len(values):
-                self._max_err = max(self._max_err, float(np.abs(np.asarray(values) - exact).max()))
-        at_points = self.bb.sf.interpolate(temp)
+        values = self.probe_sf.interpolate(temp) if self.probe_sf is not None else np.zeros(0)
+        row = values.tolist()
+        if self._exact is not None:
+            exact = self._exact(step.time_s)
+            row += exact.tolist()
+            if step.time_s > 0:
+                self._max_err = max(self._max_err, float(np.abs(values - exact).max()))
+        at_points = self.point_values(temp)
         return row + [float(at_points.max()), float(at_points.min())]
 
     def frame(self, step: Step) -> FieldFrame:
@@ -167,7 +173,7 @@ class _Thermal(MeshAnalysis):
         disc, sf = self.disc, self.bb.sf
         flux = -self.case["material"]["conductivity_W_mK"] * sf.gradient(temp)
         return FieldFrame(step.time_s, disc.points.x,
-                          {"T_K": sf.interpolate(temp), "heat_flux_W_m2": flux, "weight_m3": disc.points.weight,
+                          {"T_K": self.point_values(temp), "heat_flux_W_m2": flux, "weight_m3": disc.points.weight,
                            "h_m": disc.points.h},
                           disc.nodes, disc.simplices, {"T_K": self.node_sf.interpolate(temp)})
 
@@ -178,7 +184,7 @@ class _Thermal(MeshAnalysis):
             out["max_probe_error_K"] = self._max_err
             out["max_probe_error_percent_of_rise"] = 100.0 * self._max_err / abs(ref["imposed_K"] - ref["initial_K"])
         if last is not None:
-            at_points = self.bb.sf.interpolate(last.state)
+            at_points = self.point_values(last.state)
             out["final_T_max_K"] = float(at_points.max())
             out["final_T_min_K"] = float(at_points.min())
         return out

@@ -21,6 +21,7 @@ without them; the manifest is appended to.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import logging
 import os
@@ -36,11 +37,18 @@ import numpy as np
 
 from lmesim.core.errors import InputError
 from lmesim.core.outputs import FieldFrame
+from lmesim.io.vtu import VTUWriter
 
 log = logging.getLogger(__name__)
 
 _CELL = {1: "line", 2: "triangle", 3: "tetra"}
 MANIFEST = ".lmesim-run"
+
+#: history rows buffered before they are written (a killed run loses fewer than this many)
+HISTORY_BUFFER_ROWS = 100
+
+#: seconds after which buffered history rows are written even if fewer
+HISTORY_BUFFER_S = 1.0
 
 
 class OutputError(InputError):
@@ -137,14 +145,15 @@ class RunDirectory:
         self.fields.mkdir(exist_ok=True)
         self.plots.mkdir(exist_ok=True)
         self._own("history.csv")
+        # unbuffered: each write of the pending rows is one system call of whole lines, so a
+        # killed process leaves complete rows only
+        self._history = open(self.root / "history.csv", "wb" if resume is None else "ab", buffering=0)  # noqa: SIM115
+        self._pending: list[str] = []
         if resume is None:
-            self._history = open(self.root / "history.csv", "w", newline="")  # noqa: SIM115
-            self._csv = csv.writer(self._history)
-            self._csv.writerow(self.columns)
-        else:
-            self._history = open(self.root / "history.csv", "a", newline="")  # noqa: SIM115
-            self._csv = csv.writer(self._history)
-        self._history.flush()
+            header = io.StringIO()
+            csv.writer(header).writerow(self.columns)
+            self._history.write(header.getvalue().encode())
+        self._vtu = {"nodes": VTUWriter(), "points": VTUWriter()}
         self.started = time.perf_counter()
         self._last_flush = time.perf_counter()
 
@@ -212,9 +221,17 @@ class RunDirectory:
         """Record a file (path relative to the run directory) in the manifest before writing it."""
         self._own(rel)
 
+    def _write_pending(self) -> None:
+        """Append the buffered history rows to history.csv (one write of whole lines)."""
+        if self._pending:
+            self._history.write("".join(self._pending).encode())
+            self._pending.clear()
+        self._last_flush = time.perf_counter()
+
     def sync(self) -> None:
-        """Flush history.csv and force it and the .pvd series to disk (before a checkpoint counts them)."""
-        self._history.flush()
+        """Write the buffered history rows and force history.csv and the .pvd series to disk
+        (before a checkpoint counts them)."""
+        self._write_pending()
         os.fsync(self._history.fileno())
         for series, frames in self._frames.items():
             if frames:
@@ -233,43 +250,59 @@ class RunDirectory:
             self._manifest.flush()
 
     def record(self, t: float, values: list[float]) -> None:
-        """Append one history row (time in s, then one value per column); flushed at most once a second."""
+        """Append one history row (time in s, then one value per column).
+
+        Rows are buffered and written every :data:`HISTORY_BUFFER_ROWS` rows, after
+        :data:`HISTORY_BUFFER_S` seconds, at :meth:`sync` (every checkpoint) and at
+        :meth:`finish`: a killed run loses at most the rows of the last second, never more
+        than ``HISTORY_BUFFER_ROWS - 1``, and none before its last checkpoint.
+        """
         row = [float(t), *(float(v) for v in values)]
         self.rows.append(row)
-        self._csv.writerow([f"{v:.10g}" for v in row])
-        now = time.perf_counter()
-        if now - self._last_flush > 1.0:
-            self._history.flush()
-            self._last_flush = now
+        self._pending.append(",".join([f"{v:.10g}" for v in row]) + "\r\n")  # csv's line ending, as before
+        if len(self._pending) >= HISTORY_BUFFER_ROWS or time.perf_counter() - self._last_flush > HISTORY_BUFFER_S:
+            self._write_pending()
 
     def history(self) -> np.ndarray:
         """(rows, columns) history recorded so far."""
         return np.asarray(self.rows, dtype=float).reshape(-1, len(self.columns))
 
     def write_frame(self, frame: FieldFrame) -> None:
-        """One frame: nodes with the triangulation (when given) and material points, as VTU."""
-        import meshio
+        """One frame: nodes with the triangulation (when given) and material points, as VTU.
 
+        The geometry is encoded once while it does not change (:class:`~lmesim.io.vtu.VTUWriter`)
+        and each ``.pvd`` series gets one line appended, so a frame costs about its fields.
+        """
         index = len(self._frames["points"])
-        dim = frame.points.shape[1]
         if frame.nodes is not None:
             nodes = frame.nodes
             name = f"nodes_{index:05d}.vtu"
             self._own(f"fields/{name}")
-            meshio.write(self.fields / name, meshio.Mesh(_pad3(nodes), [(_CELL[nodes.shape[1]], frame.simplices)],
-                                                         point_data=_vtk_arrays(frame.node_data)))
-            self._frames["nodes"].append((frame.time_s, name))
+            self._vtu["nodes"].write(self.fields / name, _pad3(nodes), _CELL[nodes.shape[1]], frame.simplices,
+                                     _vtk_arrays(frame.node_data))
+            self._add_to_series("nodes", frame.time_s, name)
         pname = f"points_{index:05d}.vtu"
         self._own(f"fields/{pname}")
-        meshio.write(self.fields / pname,
-                     meshio.Mesh(_pad3(frame.points) if dim < 3 else frame.points,
-                                 [("vertex", np.arange(frame.points.shape[0])[:, None])],
-                                 point_data=_vtk_arrays(frame.point_data)))
-        self._frames["points"].append((frame.time_s, pname))
-        for series, frames in self._frames.items():
-            if frames:
-                self._own(f"fields/{series}.pvd")
-                _write_pvd(self.fields / f"{series}.pvd", frames)
+        self._vtu["points"].write(self.fields / pname, _pad3(frame.points), "vertex", None,
+                                  _vtk_arrays(frame.point_data))
+        self._add_to_series("points", frame.time_s, pname)
+
+    def _add_to_series(self, series: str, time_s: float, name: str) -> None:
+        """Record a frame in ``<series>.pvd``: one DataSet line appended before the closing tags."""
+        self._frames[series].append((time_s, name))
+        self._own(f"fields/{series}.pvd")
+        path = self.fields / f"{series}.pvd"
+        if len(self._frames[series]) > 1 and path.is_file():
+            with open(path, "r+b") as f:
+                f.seek(0, os.SEEK_END)
+                end = f.tell()
+                if end >= len(_PVD_TAIL):
+                    f.seek(end - len(_PVD_TAIL))
+                    if f.read() == _PVD_TAIL:
+                        f.seek(end - len(_PVD_TAIL))
+                        f.write(_dataset(time_s, name).encode() + _PVD_TAIL)
+                        return
+        _write_pvd(path, self._frames[series])
 
     @property
     def n_frames(self) -> int:
@@ -282,6 +315,7 @@ class RunDirectory:
 
     def finish(self, status: str, summary: dict[str, Any]) -> dict[str, Any]:
         """Close the history and write summary.json (last, atomically). Returns the summary."""
+        self._write_pending()
         self._history.close()
         out = {"status": status, "wall_time_s": round(time.perf_counter() - self.started, 3), **summary}
         self._own("summary.json")
@@ -293,6 +327,8 @@ class RunDirectory:
 
 
 def _pad3(x: np.ndarray) -> np.ndarray:
+    if x.shape[1] == 3:
+        return x
     return np.hstack([x, np.zeros((x.shape[0], 3 - x.shape[1]))])
 
 
@@ -318,13 +354,17 @@ def _read_pvd(path: Path) -> list[tuple[float, str]]:
         raise OutputError(f"{path}: not a readable .pvd series ({exc}): run without --restart") from None
 
 
+_PVD_TAIL = b"  </Collection>\n</VTKFile>\n"
+
+
+def _dataset(t: float, name: str) -> str:
+    return f'    <DataSet timestep="{t:.10g}" group="" part="0" file={quoteattr(name)}/>\n'
+
+
 def _write_pvd(path: Path, frames: list[tuple[float, str]]) -> None:
-    lines = ['<?xml version="1.0"?>',
-             '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">', "  <Collection>"]
-    for t, name in frames:
-        lines.append(f'    <DataSet timestep="{t:.10g}" group="" part="0" file={quoteattr(name)}/>')
-    lines += ["  </Collection>", "</VTKFile>", ""]
-    path.write_text("\n".join(lines))
+    head = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n'
+            "  <Collection>\n")
+    path.write_bytes(head.encode() + "".join(_dataset(t, name) for t, name in frames).encode() + _PVD_TAIL)
 
 
 def _json_default(obj: Any) -> Any:

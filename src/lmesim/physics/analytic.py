@@ -39,6 +39,38 @@ def slab_step_temperature(x: np.ndarray, t: np.ndarray | float, length: float, d
     return imposed + (initial - imposed) * series
 
 
+class SlabStepSeries:
+    """:func:`slab_step_temperature` at fixed positions for many times (a history column).
+
+    ``sin(k_n x)`` and the series coefficients are computed once, so a time costs the
+    ``terms`` exponentials ``exp(-k_n^2 alpha t)`` and one matrix-vector product; below
+    Fourier number 0.02 it calls :func:`slab_step_temperature` (its image form).
+
+    Parameters
+    ----------
+    x : (k,) positions, m; the other parameters as :func:`slab_step_temperature`
+    """
+
+    def __init__(self, x: np.ndarray, length: float, diffusivity: float, initial: float, imposed: float,
+                 terms: int = 400):
+        self.x = np.asarray(x, dtype=float).ravel()
+        self.length, self.diffusivity = float(length), float(diffusivity)
+        self.initial, self.imposed, self.terms = float(initial), float(imposed), int(terms)
+        n = np.arange(self.terms)
+        k = (2 * n + 1) * np.pi / (2.0 * self.length)
+        self._coefficients = 4.0 / ((2 * n + 1) * np.pi) * np.sin(k * self.x[:, None])  # (k, terms)
+        self._rates = -k**2 * self.diffusivity
+
+    def __call__(self, t: float) -> np.ndarray:
+        """(k,) temperatures at time t (s), K; the initial temperature at t <= 0."""
+        if t <= 0:
+            return np.full(self.x.shape, self.initial)
+        if self.diffusivity * t < 0.02 * self.length**2:
+            return slab_step_temperature(self.x, t, self.length, self.diffusivity, self.initial, self.imposed,
+                                         self.terms)
+        return self.imposed + (self.initial - self.imposed) * (self._coefficients @ np.exp(self._rates * t))
+
+
 def lame_cylinder(r: np.ndarray, r_in: float, r_out: float, p_in: float, young: float,
                   poisson: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Thick-walled cylinder under internal pressure, plane strain (u_z = 0).

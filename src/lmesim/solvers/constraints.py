@@ -112,6 +112,12 @@ class Constraints:
         self._t = sp.csr_matrix((np.ones(r.size), (r, c)), shape=(self.n_dofs, nq))
         return self._t
 
+    @property
+    def time_independent(self) -> bool:
+        """Whether :meth:`offset` and :meth:`master_loads` are the same at every time: every fixed
+        value is a number or an array (not a callable) and there is no tied group."""
+        return not self.groups and not any(callable(value) for _, value in self._fixed)
+
     def offset(self, t: float) -> np.ndarray:
         """``g`` (N,): prescribed values at time t (s) on fixed dofs and displacement-driven groups."""
         g = np.zeros(self.n_dofs)

@@ -4,6 +4,12 @@ Before factorising it checks that the constraints remove every null mode the cal
 names (rigid motions, a uniform temperature): a body held by tractions only, or a
 steady conduction problem with fluxes only, fails here with a message that names the
 free modes, instead of "completing" with displacements of 1e11 m.
+
+A system solved at every time step does as little per solve as it can: with
+time-independent constraints (:attr:`Constraints.time_independent`: numbers, no tied
+group) the offset ``g`` and its load ``T^T A g`` are computed once; without tied groups
+``T`` is a selection of the free dofs, applied by indexing instead of sparse products;
+and the residual check of every solve uses the norm of the reduced matrix computed once.
 """
 
 from __future__ import annotations
@@ -15,7 +21,7 @@ import scipy.sparse as sp
 
 from lmesim.core.errors import SolverError
 from lmesim.solvers.constraints import Constraints
-from lmesim.solvers.linear import DirectSolver, LinearSolver, checked_solve, null_modes
+from lmesim.solvers.linear import RESIDUAL_TOL, DirectSolver, LinearSolver, null_modes
 
 
 def reduced_modes(t: sp.spmatrix, modes: Mapping[str, np.ndarray] | None) -> np.ndarray | None:
@@ -65,6 +71,9 @@ class ConstrainedSystem:
             if free:
                 raise SolverError(f"{what}: the conditions leave {', '.join(free)} free: {advice}")
         self._factor = None
+        self._constant: tuple[np.ndarray, np.ndarray] | None = None  # (g, T^T A g - master loads), cached
+        self._free = None if constraints.groups else np.flatnonzero(np.asarray(t.sum(axis=1)).ravel() > 0)
+        self._norm = float(abs(self.reduced).sum(axis=1).max()) if self.reduced.shape[0] else 0.0
         self.solver: LinearSolver | None = None
         if self.reduced.shape[0]:
             chosen = solver or DirectSolver()
@@ -83,14 +92,48 @@ class ConstrainedSystem:
         admissible = {name: r for name, r in modes.items() if not self.constraints.holds(r)}
         return null_modes(self.matrix, admissible)
 
+    def _lifted(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """``g`` (N,) at time t and the part of the reduced right-hand side it makes,
+        ``T^T A g - f_master`` (nq,); computed once for time-independent constraints."""
+        if self._constant is not None:
+            return self._constant
+        g = self.constraints.offset(t)
+        lifted = self._reduce(self.matrix @ g) - self.constraints.master_loads(t)
+        if self.constraints.time_independent:
+            self._constant = (g, lifted)
+        return g, lifted
+
+    def _reduce(self, v: np.ndarray) -> np.ndarray:
+        """``T^T v`` (nq,) for a full vector (N,)."""
+        return v[self._free] if self._free is not None else self._t.T @ v
+
     def solve(self, rhs: np.ndarray, t: float = 0.0) -> np.ndarray:
         """Full solution ``u`` (N,) for the full right-hand side ``b`` (N,) at time t (s)."""
-        g = self.constraints.offset(t)
+        g, lifted = self._lifted(t)
         if self._factor is None:
-            return g
-        b_r = self._t.T @ (rhs - self.matrix @ g) + self.constraints.master_loads(t)
-        q = checked_solve(self._factor, self.reduced, b_r, self.what)
-        return self._t @ q + g
+            return g.copy()
+        q = self._checked_solve(self._reduce(rhs) - lifted)
+        if self._free is None:
+            return self._t @ q + g
+        u = g.copy()
+        u[self._free] = q
+        return u
+
+    def _checked_solve(self, b: np.ndarray, tol: float = RESIDUAL_TOL) -> np.ndarray:
+        """:func:`~lmesim.solvers.linear.checked_solve` on the reduced system, with its norm computed once:
+        finite entries and ``|A q - b| <= tol (|A|_inf |q| + |b|)`` (inf-norms), else SolverError."""
+        try:
+            q = self._factor.solve(b)
+        except SolverError as exc:
+            raise SolverError(f"{self.what}: {exc}") from None
+        if not np.all(np.isfinite(q)):
+            raise SolverError(f"{self.what}: the solution is not finite (singular or ill-posed system)")
+        scale = self._norm * float(np.abs(q).max(initial=0.0)) + float(np.abs(b).max(initial=0.0))
+        residual = float(np.abs(self.reduced @ q - b).max(initial=0.0))
+        if scale > 0 and residual > tol * scale:
+            raise SolverError(f"{self.what}: linear solve residual {residual / scale:.2e} (relative) exceeds "
+                              f"{tol:g}: the system is singular or too ill-conditioned")
+        return q
 
     def residual(self, u: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         """``A u - b`` (N,): the reactions on constrained dofs (zero elsewhere up to round-off)."""

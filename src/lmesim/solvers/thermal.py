@@ -4,7 +4,9 @@ Transient: ``(M/dt + K + H) T_{n+1} = M/dt T_n + f_{n+1} + H_air_{n+1}`` (sectio
 with one factorisation per distinct time step, of which the last
 :data:`MAX_FACTORIZATIONS` used are kept (least recently used dropped first): a graded
 grid (44 distinct steps for the conduction plate) grows its step monotonically, so each
-factorisation is needed only while its step lasts, and memory stays bounded. Nothing is
+factorisation is needed only while its step lasts, and memory stays bounded. Constant
+boundary loads and constant prescribed temperatures (numbers, not tables) are computed
+once, not at every step (:class:`~lmesim.solvers.system.ConstrainedSystem`). Nothing is
 assembled before the first solve, so building the problem is cheap (``lmesim check``
 builds it). SI units; K.
 """
@@ -81,9 +83,8 @@ class ThermalProblem:
 
     def _nodal_value(self, bc: NodalValue):
         x = self.bb.disc.nodes[bc.nodes]
-        if is_constant(bc.value):
-            v = float(bc.value)
-            return lambda t: v
+        if is_constant(bc.value):  # a number: the constraints (and the load they make) are computed once
+            return float(bc.value)
         return lambda t: evaluate(bc.value, x, t)
 
     def _assemble(self) -> None:
