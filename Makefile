@@ -30,6 +30,8 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_solvers.py
 	NUMBA_NUM_THREADS=1 $(BIN)/python benchmarks/bench_materials.py
 	$(BIN)/python benchmarks/bench_materials.py
+	$(BIN)/python benchmarks/bench_small_run.py
+	$(BIN)/python benchmarks/bench_scaling.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks

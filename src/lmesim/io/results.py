@@ -31,13 +31,12 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
 from lmesim.core.errors import InputError
 from lmesim.core.outputs import FieldFrame
-from lmesim.io.vtu import VTUWriter
+from lmesim.io.vtu import VTUWriter, quoteattr
 
 log = logging.getLogger(__name__)
 

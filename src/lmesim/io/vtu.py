@@ -13,12 +13,18 @@ from __future__ import annotations
 
 import base64
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
 #: VTK cell type ids by name
 CELL_TYPES = {"vertex": 1, "line": 3, "triangle": 5, "tetra": 10}
+
+def quoteattr(text: str) -> str:
+    """``text`` as a double-quoted XML attribute value (xml.sax.saxutils would import urllib, 15 ms)."""
+    return '"' + (str(text).replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+                  .replace('"', "&quot;").replace("\n", "&#10;").replace("\r", "&#13;")
+                  .replace("\t", "&#9;")) + '"'
+
 
 _VTK_TYPE = {np.dtype("<f8"): "Float64", np.dtype("<i8"): "Int64", np.dtype("u1"): "UInt8"}
 
