@@ -138,10 +138,12 @@ def test_automatic_choice_by_size_and_definiteness():
     assert make_solver("auto", None).name == "direct"  # chosen per matrix
     assert make_solver("auto", AUTO_AMG_MIN_UNKNOWNS).name == "amg"
     assert make_solver("auto", 10 * AUTO_AMG_MIN_UNKNOWNS, definite=False).name == DIRECT
-    assert make_solver("auto", AUTO_AMG_MIN_UNKNOWNS_REUSED - 1, reused=True).name == DIRECT
+    assert make_solver("auto", AUTO_AMG_MIN_UNKNOWNS_REUSED - 1, reused=True).name == "superlu"
     assert make_solver("auto", AUTO_AMG_MIN_UNKNOWNS_REUSED, reused=True).name == "amg"
     assert make_solver("direct", 10 * AUTO_AMG_MIN_UNKNOWNS).name == DIRECT
     assert make_solver("superlu", 10).name == "superlu"
+    # a time-step matrix keeps SuperLU: its solves are cheaper than PARDISO's
+    assert make_solver("direct", 10 * PARDISO_MIN_UNKNOWNS, reused=True).name == "superlu"
     assert make_solver("amg", 10).name == "amg"
     assert make_solver("amg", 10, symmetric=False).symmetric is False
     assert make_solver("amg", 10, definite=False).symmetric is False  # no CG on an indefinite matrix

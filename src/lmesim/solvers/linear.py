@@ -194,13 +194,19 @@ class _DirectBySize:
         return direct_solver(matrix.shape[0], self.symmetric, self.definite).factorize(matrix)
 
 
-def direct_solver(n_unknowns: int | None = None, symmetric: bool = True, definite: bool = True) -> LinearSolver:
+def direct_solver(n_unknowns: int | None = None, symmetric: bool = True, definite: bool = True,
+                  reused: bool = False) -> LinearSolver:
     """The fastest direct solver installed for ``n_unknowns`` unknowns.
 
     :class:`PardisoSolver` from :data:`PARDISO_MIN_UNKNOWNS` unknowns on where MKL is
     installed, :class:`DirectSolver` (SuperLU) otherwise. With ``n_unknowns=None`` the
-    choice is made for each matrix factorised.
+    choice is made for each matrix factorised. A ``reused`` matrix (a time-step matrix,
+    factorised once and solved every step) keeps SuperLU: its triangular solves cost a
+    third of PARDISO's on 2 threads (0.011 s against 0.028 s at 9,834 unknowns), which
+    outweighs the faster factorisation within a few tens of steps.
     """
+    if reused:
+        return DirectSolver()
     if n_unknowns is None:
         return _DirectBySize(symmetric, definite)
     if n_unknowns >= PARDISO_MIN_UNKNOWNS and pardiso_available():
@@ -349,7 +355,8 @@ def make_solver(name: str = "auto", n_unknowns: int | None = None, symmetric: bo
         tangent, a saddle point) always gets the direct solver from "auto"
     tol : the AMG relative residual (``[solver] amg_tol``)
     reused : the matrix is solved for many right-hand sides (time steps): "auto" keeps the
-        direct solver up to :data:`AUTO_AMG_MIN_UNKNOWNS_REUSED` unknowns
+        direct solver up to :data:`AUTO_AMG_MIN_UNKNOWNS_REUSED` unknowns, and "direct" is
+        SuperLU (see :func:`direct_solver`)
 
     Raises
     ------
@@ -362,7 +369,7 @@ def make_solver(name: str = "auto", n_unknowns: int | None = None, symmetric: bo
         threshold = AUTO_AMG_MIN_UNKNOWNS_REUSED if reused else AUTO_AMG_MIN_UNKNOWNS
         name = "amg" if definite and n_unknowns is not None and n_unknowns >= threshold else "direct"
     if name == "direct":
-        return direct_solver(n_unknowns, symmetric=symmetric, definite=definite)
+        return direct_solver(n_unknowns, symmetric=symmetric, definite=definite, reused=reused)
     if name == "superlu":
         return DirectSolver()
     if name == "pardiso":
@@ -373,9 +380,17 @@ def make_solver(name: str = "auto", n_unknowns: int | None = None, symmetric: bo
     return AMGSolver(symmetric=symmetric and definite, tol=tol)
 
 
+def matrix_norm(matrix: sp.spmatrix) -> float:
+    """``|A|_inf``, the largest absolute row sum (0 for an empty matrix)."""
+    return float(abs(matrix).sum(axis=1).max()) if matrix.shape[0] else 0.0
+
+
 def checked_solve(factorization: Factorization, matrix: sp.spmatrix, rhs: np.ndarray, what: str,
-                  tol: float = RESIDUAL_TOL) -> np.ndarray:
+                  tol: float = RESIDUAL_TOL, norm: float | None = None) -> np.ndarray:
     """Solve and verify: finite entries and ``|A x - b| <= tol (|A|_inf |x| + |b|)`` (inf-norms).
+
+    ``norm`` is ``|A|_inf`` (:func:`matrix_norm`) when the caller solves the same matrix many
+    times: computing it costs more than a small system's solve.
 
     Raises
     ------
@@ -388,7 +403,7 @@ def checked_solve(factorization: Factorization, matrix: sp.spmatrix, rhs: np.nda
         raise SolverError(f"{what}: {exc}") from None
     if not np.all(np.isfinite(x)):
         raise SolverError(f"{what}: the solution is not finite (singular or ill-posed system)")
-    a_norm = float(abs(matrix).sum(axis=1).max()) if matrix.shape[0] else 0.0
+    a_norm = matrix_norm(matrix) if norm is None else norm
     scale = a_norm * float(np.abs(x).max(initial=0.0)) + float(np.abs(rhs).max(initial=0.0))
     residual = float(np.abs(matrix @ x - rhs).max(initial=0.0))
     if scale > 0 and residual > tol * scale:
@@ -404,7 +419,7 @@ def null_modes(matrix: sp.spmatrix, modes: Mapping[str, np.ndarray], tol: float 
     constraint touches, or a uniform temperature with no imposed temperature and no
     convection. Modes that vanish on the unknowns (fully constrained) are skipped.
     """
-    a_norm = float(abs(matrix).sum(axis=1).max()) if matrix.shape[0] else 0.0
+    a_norm = matrix_norm(matrix)
     free = []
     for name, r in modes.items():
         r_norm = float(np.abs(r).max(initial=0.0))

@@ -21,7 +21,7 @@ import scipy.sparse as sp
 
 from lmesim.core.errors import SolverError
 from lmesim.solvers.constraints import Constraints
-from lmesim.solvers.linear import RESIDUAL_TOL, DirectSolver, LinearSolver, null_modes
+from lmesim.solvers.linear import RESIDUAL_TOL, DirectSolver, LinearSolver, checked_solve, matrix_norm, null_modes
 
 
 def reduced_modes(t: sp.spmatrix, modes: Mapping[str, np.ndarray] | None) -> np.ndarray | None:
@@ -73,7 +73,7 @@ class ConstrainedSystem:
         self._factor = None
         self._constant: tuple[np.ndarray, np.ndarray] | None = None  # (g, T^T A g - master loads), cached
         self._free = None if constraints.groups else np.flatnonzero(np.asarray(t.sum(axis=1)).ravel() > 0)
-        self._norm = float(abs(self.reduced).sum(axis=1).max()) if self.reduced.shape[0] else 0.0
+        self._norm = matrix_norm(self.reduced)
         self.solver: LinearSolver | None = None
         if self.reduced.shape[0]:
             chosen = solver or DirectSolver()
@@ -120,20 +120,8 @@ class ConstrainedSystem:
         return u
 
     def _checked_solve(self, b: np.ndarray, tol: float = RESIDUAL_TOL) -> np.ndarray:
-        """:func:`~lmesim.solvers.linear.checked_solve` on the reduced system, with its norm computed once:
-        finite entries and ``|A q - b| <= tol (|A|_inf |q| + |b|)`` (inf-norms), else SolverError."""
-        try:
-            q = self._factor.solve(b)
-        except SolverError as exc:
-            raise SolverError(f"{self.what}: {exc}") from None
-        if not np.all(np.isfinite(q)):
-            raise SolverError(f"{self.what}: the solution is not finite (singular or ill-posed system)")
-        scale = self._norm * float(np.abs(q).max(initial=0.0)) + float(np.abs(b).max(initial=0.0))
-        residual = float(np.abs(self.reduced @ q - b).max(initial=0.0))
-        if scale > 0 and residual > tol * scale:
-            raise SolverError(f"{self.what}: linear solve residual {residual / scale:.2e} (relative) exceeds "
-                              f"{tol:g}: the system is singular or too ill-conditioned")
-        return q
+        """:func:`~lmesim.solvers.linear.checked_solve` on the reduced system, with its norm computed once."""
+        return checked_solve(self._factor, self.reduced, b, self.what, tol, norm=self._norm)
 
     def residual(self, u: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         """``A u - b`` (N,): the reactions on constrained dofs (zero elsewhere up to round-off)."""
