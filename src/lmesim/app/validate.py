@@ -261,6 +261,10 @@ def main(argv: list[str] | None = None) -> int:
     from lmesim.app.validate_materials import materials_section
 
     materials = materials_section(out, figdir)
+    log.info("coupled solver")
+    from lmesim.app.validate_coupled import coupled_section
+
+    coupled = coupled_section(out, figdir)
     elapsed = time.perf_counter() - started
     plate = examples["conduction_plate"]["metrics"]
     text = VALIDATION_TEMPLATE.format(
@@ -270,7 +274,7 @@ def main(argv: list[str] | None = None) -> int:
         conv="\n".join(conv_rows), rate=rate, elastic="\n".join(elastic), tol="\n".join(tol_rows),
         patch_example=examples["patch_test"]["metrics"]["F_error_L2_relative"],
     )
-    report.write_text(text + "\n" + materials)
+    report.write_text(text + "\n" + materials + "\n" + coupled)
     log.info("wrote %s in %.0f s", report, elapsed)
     return 0
 

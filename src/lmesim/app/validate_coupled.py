@@ -1,0 +1,268 @@
+"""The coupled solver's part of ``make validate``: the shipped coupled examples at full size
+and the Taylor-bar locking study of the thesis's figures 4.9-4.11 (section 4.2).
+
+Every number and figure of the section comes from the runs made here; the runs land in
+``<out>/coupled/`` and the figures in ``docs/figures/``.
+"""
+
+from __future__ import annotations
+
+import csv
+import logging
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import meshio  # noqa: E402
+import numpy as np  # noqa: E402
+from scipy.spatial import cKDTree  # noqa: E402
+
+from lmesim.app.examples import examples_dir  # noqa: E402
+from lmesim.app.runner import run_case  # noqa: E402
+
+log = logging.getLogger(__name__)
+
+#: Thesis Table 4.2: the spread of the reference codes, and the thesis's own LME result.
+TABLE_42_RANGE = {"final_length_mm": (21.26, 21.66), "mushroom_radius_mm": (6.80, 7.24),
+                  "max_eq_plastic_strain": (2.47, 3.25), "max_von_mises_MPa": (419.0, 477.0)}
+TABLE_42_THESIS_LME = {"final_length_mm": 21.50, "mushroom_radius_mm": 6.81, "max_eq_plastic_strain": 2.69,
+                       "max_von_mises_MPa": 516.0}
+TABLE_42_LABELS = {"final_length_mm": "final length, mm", "mushroom_radius_mm": "mushroom radius, mm",
+                   "max_eq_plastic_strain": "max effective plastic strain", "max_von_mises_MPa": "max von Mises, MPa"}
+
+#: The locking study: gamma (figures 4.9, 4.10, 4.11) x (node set, material points per triangle).
+LOCKING_GAMMAS = (0.5, 1.0, 1.8)
+LOCKING_SETS = (("5 x 50, 1 point", [5, 50], 1), ("10 x 100, 1 point", [10, 100], 1),
+                ("5 x 50, 4 points", [5, 50], 4), ("10 x 100, 4 points", [10, 100], 4))
+
+#: Neighbours whose mean pressure a point's is compared with (the checkerboard index).
+CHECKERBOARD_NEIGHBOURS = 6
+
+
+@dataclass
+class FinalPoints:
+    """The material points of a run's last frame."""
+
+    x: np.ndarray  # (P, 2) deformed positions, m
+    reference: np.ndarray  # (P, 2) reference positions, m
+    weight: np.ndarray  # (P,) reference volumes, m^3
+    fields: dict[str, np.ndarray]  # name -> (P,)
+
+
+def final_points(run_dir: Path) -> FinalPoints:
+    """Read the last material-point frame of a run directory."""
+    frames = sorted((run_dir / "fields").glob("points_*.vtu"))
+    if not frames:
+        raise FileNotFoundError(f"{run_dir}: no material-point frames")
+    m = meshio.read(frames[-1])
+    return FinalPoints(m.points[:, :2], m.point_data["reference_position_m"][:, :2], m.point_data["weight_m3"],
+                       {k: np.asarray(v) for k, v in m.point_data.items() if np.ndim(v) == 1})
+
+
+def checkerboard_index(points: FinalPoints, name: str = "pressure_Pa") -> float:
+    """RMS of a point field's deviation from the mean of its nearest reference neighbours, over its RMS.
+
+    A smooth field gives a small value (its second differences); the checkerboard
+    pressure modes of volumetric locking (figure 4.11-f) alternate from point to point
+    and give a value of order one.
+    """
+    p = points.fields[name]
+    tree = cKDTree(points.reference)
+    _, idx = tree.query(points.reference, k=CHECKERBOARD_NEIGHBOURS + 1)
+    neighbour_mean = p[idx[:, 1:]].mean(axis=1)
+    w = points.weight
+    rms = np.sqrt(np.sum(w * p**2) / w.sum())
+    return float(np.sqrt(np.sum(w * (p - neighbour_mean) ** 2) / w.sum()) / rms) if rms > 0 else 0.0
+
+
+def _run(name: str, out: Path, overrides: dict | None = None) -> dict[str, Any]:
+    log.info("coupled: %s %s", name, overrides or "")
+    return run_case(examples_dir() / f"{name}.toml", out, overrides=overrides, progress=False)
+
+
+def _fmt(v: float | None, spec: str = ".2f") -> str:
+    return "—" if v is None else format(v, spec)
+
+
+def _last_row(run_dir: Path) -> dict[str, float]:
+    with (run_dir / "history.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    return {k: float(v) for k, v in rows[-1].items()} if rows else {}
+
+
+def locking_study(out: Path, figdir: Path) -> tuple[list[str], dict[tuple[float, str], dict[str, Any]]]:
+    """Run the 12 Taylor bars of the study; return the table rows and the results by (gamma, set)."""
+    results: dict[tuple[float, str], dict[str, Any]] = {}
+    for gamma in LOCKING_GAMMAS:
+        for label, divisions, points in LOCKING_SETS:
+            tag = f"gamma{gamma}_{divisions[0]}x{divisions[1]}_{points}pt"
+            run_dir = out / "locking" / tag
+            summary = _run("taylor_bar", run_dir, {"basis": {"gamma": gamma},
+                                                   "geometry": {"divisions": divisions,
+                                                                "points_per_simplex": points}})
+            entry: dict[str, Any] = {"summary": summary, "dir": run_dir}
+            try:
+                entry["points"] = final_points(run_dir)
+                entry["checkerboard"] = checkerboard_index(entry["points"])
+            except (FileNotFoundError, KeyError) as exc:
+                log.warning("%s: %s", tag, exc)
+            results[(gamma, label)] = entry
+    rows = ["| gamma | node set, points per triangle | final length, mm | mushroom radius, mm | max eq. plastic "
+            "strain | max von Mises, MPa | checkerboard index | energy residual | steps | wall s |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
+    for (gamma, label), entry in results.items():
+        s = entry["summary"]
+        m = s.get("metrics", {})
+        status = "" if s["status"] == "completed" else f" ({s['status']} at t = {s.get('last_time_s', 0):.3g} s)"
+        rows.append(f"| {gamma} | {label}{status} | {_fmt(m.get('final_length_mm'))} | "
+                    f"{_fmt(m.get('mushroom_radius_mm'))} | {_fmt(m.get('max_eq_plastic_strain'))} | "
+                    f"{_fmt(m.get('max_von_mises_MPa'), '.0f')} | {_fmt(entry.get('checkerboard'), '.3f')} | "
+                    f"{_fmt(100 * m['energy_relative_residual'] if 'energy_relative_residual' in m else None)} % | "
+                    f"{s.get('steps', '—')} | {s.get('wall_time_s', 0):.0f} |")
+    _locking_figure(results, "pressure_Pa", 1e-6, "pressure, MPa", "RdBu_r", figdir / "taylor_locking_pressure.png")
+    _locking_figure(results, "eq_plastic_strain", 1.0, "effective plastic strain", "viridis",
+                    figdir / "taylor_locking_plastic_strain.png")
+    return rows, results
+
+
+def _locking_figure(results, field: str, factor: float, label: str, cmap: str, path: Path) -> None:
+    values = [e["points"].fields[field] * factor for e in results.values() if "points" in e]
+    if not values:
+        return
+    allv = np.concatenate(values)
+    if field == "pressure_Pa":
+        top = float(np.percentile(np.abs(allv), 99))
+        lo, hi = -top, top
+    else:
+        lo, hi = 0.0, float(np.percentile(allv, 99.5))
+    fig, axes = plt.subplots(len(LOCKING_GAMMAS), len(LOCKING_SETS), figsize=(3.2 * len(LOCKING_SETS), 9.5),
+                             sharex=True, sharey=True, constrained_layout=True)
+    scatter = None
+    for i, gamma in enumerate(LOCKING_GAMMAS):
+        for j, (set_label, _, _) in enumerate(LOCKING_SETS):
+            ax = axes[i, j]
+            entry = results.get((gamma, set_label), {})
+            if "points" in entry:
+                pts = entry["points"]
+                size = 4.0 if "1 point" in set_label and "5 x" in set_label else 1.0
+                scatter = ax.scatter(pts.x[:, 0] * 1e3, pts.x[:, 1] * 1e3, c=pts.fields[field] * factor, s=size,
+                                     cmap=cmap, vmin=lo, vmax=hi, linewidths=0)
+            ax.set_title(f"gamma {gamma}, {set_label}", fontsize=8)
+            ax.set_aspect("equal")
+            if i == len(LOCKING_GAMMAS) - 1:
+                ax.set_xlabel("r [mm]")
+            if j == 0:
+                ax.set_ylabel("z [mm]")
+    if scatter is not None:
+        fig.colorbar(scatter, ax=axes, shrink=0.6, label=label)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def examples_section(out: Path, figdir: Path) -> dict[str, Any]:
+    """Run the four shipped coupled examples at full size; return the values the report quotes."""
+    found: dict[str, Any] = {}
+    for name in ("taylor_bar", "taylor_bar_thermal", "convection_necking", "convection_necking_coarse"):
+        run_dir = out / name
+        summary = _run(name, run_dir)
+        found[name] = {"summary": summary, "metrics": summary.get("metrics", {}), "last": _last_row(run_dir)}
+        for plot in ("temperature.png", "plastic_strain.png", "energy.png"):
+            if (run_dir / "plots" / plot).exists():
+                shutil.copyfile(run_dir / "plots" / plot, figdir / f"{name}_{plot}")
+    return found
+
+
+def _taylor_table(found: dict[str, Any]) -> list[str]:
+    rows = ["| quantity | taylor_bar | taylor_bar_thermal | Table 4.2 range | thesis LME |", "|---|---|---|---|---|"]
+    for key, text in TABLE_42_LABELS.items():
+        lo, hi = TABLE_42_RANGE[key]
+        a = found["taylor_bar"]["metrics"].get(key)
+        b = found["taylor_bar_thermal"]["metrics"].get(key)
+        spec = ".0f" if "MPa" in key else ".2f"
+        rows.append(f"| {text} | {_fmt(a, spec)} | {_fmt(b, spec)} | {lo:{spec}}-{hi:{spec}} | "
+                    f"{TABLE_42_THESIS_LME[key]:{spec}} |")
+    return rows
+
+
+def _necking_table(found: dict[str, Any]) -> list[str]:
+    rows = ["| node set | neck radius, mm | centre T, K | skin T at mid-height, K | coolest T, K | energy residual "
+            "| steps | wall s |", "|---|---|---|---|---|---|---|---|"]
+    for name, label in (("convection_necking", "refined, 8 x 60"), ("convection_necking_coarse", "coarse, 4 x 30")):
+        f = found[name]
+        m, last, s = f["metrics"], f["last"], f["summary"]
+        rows.append(f"| {label} | {_fmt(m.get('neck_radius_mm'))} | {_fmt(last.get('T_K:centre'), '.1f')} | "
+                    f"{_fmt(last.get('T_K:skin'), '.1f')} | {_fmt(m.get('min_temperature_K'), '.1f')} | "
+                    f"{_fmt(100 * m.get('energy_relative_residual', float('nan')))} % | {s.get('steps')} | "
+                    f"{s.get('wall_time_s', 0):.0f} |")
+    return rows
+
+
+def coupled_section(out: Path, figdir: Path) -> str:
+    """The report section "Coupled solver" (runs everything it quotes)."""
+    out = out / "coupled"
+    found = examples_section(out, figdir)
+    locking_rows, _ = locking_study(out, figdir)
+    tb, tbt = found["taylor_bar"], found["taylor_bar_thermal"]
+
+    def energy(f):
+        return 100 * f["metrics"].get("energy_relative_residual", float("nan"))
+
+    return COUPLED_TEMPLATE.format(
+        taylor="\n".join(_taylor_table(found)), nb=CHECKERBOARD_NEIGHBOURS,
+        tb_steps=tb["summary"].get("steps"), tb_wall=tb["summary"].get("wall_time_s", 0), tb_energy=energy(tb),
+        tbt_steps=tbt["summary"].get("steps"), tbt_wall=tbt["summary"].get("wall_time_s", 0),
+        tbt_energy=energy(tbt), tbt_tmax=tbt["metrics"].get("max_temperature_K", float("nan")),
+        necking="\n".join(_necking_table(found)), locking="\n".join(locking_rows))
+
+
+COUPLED_TEMPLATE = """## Coupled solver: Taylor bar (section 4.2, Table 4.2)
+
+`examples/taylor_bar.toml`: copper at 227 m/s, axisymmetric, impact face held in z and
+free radially (section 4.2), 5 x 50 divisions (306 nodes, 500 material points), gamma 1.0,
+implicit Newmark (average acceleration), 80 us. `taylor_bar_thermal.toml` is the same bar
+with conduction on and the classic Taylor-Quinney heating (beta = 0.9).
+
+{taylor}
+
+taylor_bar: {tb_steps} steps, {tb_wall:.1f} s wall, energy balance residual {tb_energy:.2f} %.
+taylor_bar_thermal: {tbt_steps} steps, {tbt_wall:.1f} s wall, energy balance residual
+{tbt_energy:.2f} %, peak temperature {tbt_tmax:.0f} K (at the centre of the impact face).
+
+![Taylor bar, effective plastic strain](figures/taylor_bar_plastic_strain.png)
+![Taylor bar with heating, temperature](figures/taylor_bar_thermal_temperature.png)
+
+The maximum von Mises stress is a single-point peak at the rim of the impact face; it
+moves with the step path by tens of MPa (docs/coupled-validation.md), which the other
+three quantities do not.
+
+### Locking study (figures 4.9-4.11)
+
+The same bar for gamma 0.5, 1.0 and 1.8 on two node sets (5 x 50 and 10 x 100
+divisions) with 1 and 4 material points per triangle (the 4-point rule is the conical
+Gauss product, positive weights). The checkerboard index is the RMS deviation of each
+point's pressure from the mean of its {nb} nearest reference neighbours, over the RMS
+pressure: it is small for a smooth field and of order one for the point-to-point
+oscillation of volumetric locking (figure 4.11-f).
+
+{locking}
+
+![locking study, pressure](figures/taylor_locking_pressure.png)
+![locking study, plastic strain](figures/taylor_locking_plastic_strain.png)
+
+## Coupled solver: convection-necking test (section 4.5)
+
+`examples/convection_necking.toml` (refined) and `convection_necking_coarse.toml`: P265GH
+(Table 4.3), R = 10 mm, L = 154 mm (chosen; the thesis gives neither), ends gripped and
+pulled 38.5 mm each in 50 s, convection 15 / 52 W/(m^2 K) to air at 20 C, quasi-static,
+coupled. Values at 50 s:
+
+{necking}
+
+![necking, temperature](figures/convection_necking_temperature.png)
+![necking coarse, temperature](figures/convection_necking_coarse_temperature.png)
+"""
