@@ -27,6 +27,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numba import njit, prange
 
+from lmesim.assembly.graph import node_adjacency
 from lmesim.basis.lme import ShapeFunctions
 
 
@@ -96,8 +97,8 @@ def corrected_gradients(
 # the node -> material-point adjacency, as the kernels of ``lmesim.assembly.pattern`` do,
 # but in one fused kernel that also builds the (sorted) node graph and accumulates each
 # row in a dense scratch row instead of searching the sorted row for every pair: the
-# scipy product ``N^T N`` of ``SparsityPattern`` plus ``assemble_scalar_rows`` with q = 3
-# cost 0.4 s + 1.4 s at 1e5 points, this kernel 0.35-0.45 s (docs/performance.md).
+# scipy product ``N^T N`` and the searching row assembly this replaced cost 0.4 s + 1.4 s at
+# 1e5 points, this kernel 0.35-0.45 s (docs/performance.md).
 
 
 @njit(cache=True, parallel=True)
@@ -135,31 +136,6 @@ def _moments(offsets, nbr, values, nodes, xp, weight):  # pragma: no cover - com
                     s += mi[i, j] * trial[e, 1 + j]
                 test[e, 1 + i] = w * s
     return trial, test, minv
-
-
-@njit(cache=True)
-def _node_adjacency(offsets, nbr, n):  # pragma: no cover - compiled
-    """Node -> (point, entry) adjacency, entries in CSR order (a stable counting sort).
-
-    Returns ``node_ptr`` (n+1,), ``node_points`` (nnz,), ``node_entries`` (nnz,), as
-    :class:`~lmesim.assembly.pattern.SparsityPattern` stores them.
-    """
-    m = offsets.shape[0] - 1
-    node_ptr = np.zeros(n + 1, dtype=np.int64)
-    for e in range(nbr.shape[0]):
-        node_ptr[nbr[e] + 1] += 1
-    for a in range(n):
-        node_ptr[a + 1] += node_ptr[a]
-    fill = node_ptr[:-1].copy()
-    node_points = np.empty(nbr.shape[0], dtype=np.int64)
-    node_entries = np.empty(nbr.shape[0], dtype=np.int64)
-    for p in range(m):
-        for e in range(offsets[p], offsets[p + 1]):
-            t = fill[nbr[e]]
-            node_points[t] = p
-            node_entries[t] = e
-            fill[nbr[e]] = t + 1
-    return node_ptr, node_points, node_entries
 
 
 @njit(cache=True, parallel=True)
@@ -275,7 +251,7 @@ def consistency_system(
     points = np.ascontiguousarray(points, dtype=float)
     weight = np.ascontiguousarray(weight, dtype=float)
     trial, test, minv = _moments(sf.offsets, sf.indices, sf.values, nodes, points, weight)
-    node_ptr, node_points, node_entries = _node_adjacency(sf.offsets, sf.indices, n)
+    node_ptr, node_points, node_entries = node_adjacency(sf.offsets, sf.indices, n)
     indptr, indices, data = _assemble_system(sf.offsets, sf.indices, sf.values, weight, trial, test, node_ptr,
                                              node_points, node_entries, n)
     return sp.csr_matrix((data, indices, indptr), shape=(n, n)), minv
