@@ -108,6 +108,16 @@ class Analysis:
         """Number of steps after the initial state (for the progress bar)."""
         return 0
 
+    @property
+    def progress_span_s(self) -> float | None:
+        """Simulated time (s) the progress bar counts up to when the number of steps is not
+        known in advance (adaptive steps); None: the bar counts :attr:`total_steps`."""
+        return None
+
+    def progress_note(self, step: Step) -> str:
+        """The progress bar's postfix after ``step``."""
+        return f"t = {step.time_s:.4g} s"
+
     def steps(self, start: Step | None = None) -> Iterator[Step]:
         """The computation: yields the initial state (index 0), then each step.
 

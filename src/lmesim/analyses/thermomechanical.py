@@ -172,8 +172,19 @@ class Thermomechanical(CoupledOutputs):
 
     @property
     def total_steps(self) -> int:
+        """``end_s / dt_s``: an estimate only, the steps being adaptive (frames are timed, the bar counts time)."""
         t = self.case["time"]
         return max(1, int(round(t["end_s"] / t["dt_s"])))
+
+    @property
+    def progress_span_s(self) -> float:
+        return float(self.case["time"]["end_s"])
+
+    def progress_note(self, step: Step) -> str:
+        report = step.state.get("report")
+        its = f", {report.iterations} Newton it." if report is not None else ""
+        cuts = f", {step.state['cuts']} cuts" if step.state.get("cuts") else ""
+        return f"step {step.index}, dt = {step.state.get('dt', 0.0):.3g} s{its}{cuts}"
 
     # -- building ------------------------------------------------------------------------
     def build_conditions(self) -> None:

@@ -82,20 +82,33 @@ def interrupt_guard() -> Iterator[dict[str, Any]]:
 
 
 class _Progress:
-    """A tqdm bar over the steps (simulated time in the postfix); silent when disabled."""
+    """A tqdm bar over the steps, or over simulated time for adaptive steps; silent when disabled."""
 
-    def __init__(self, analysis: Analysis, enabled: bool, initial: int = 0):
+    def __init__(self, analysis: Analysis, enabled: bool, start: Step | None = None):
         self.bar = None
-        if enabled and analysis.total_steps > 1:
-            from tqdm import tqdm
+        self.analysis = analysis
+        self.span = analysis.progress_span_s
+        self.time_s = start.time_s if start is not None else 0.0
+        if not enabled or (self.span is None and analysis.total_steps <= 1):
+            return
+        from tqdm import tqdm
 
-            self.bar = tqdm(total=analysis.total_steps, initial=initial, desc=analysis.case.name, unit="step",
-                            leave=False)
+        if self.span is not None:  # simulated time: the step count is not known in advance
+            self.bar = tqdm(total=self.span, initial=self.time_s, desc=analysis.case.name, unit="s", leave=False,
+                            bar_format="{l_bar}{bar}| t = {n:.4g} / {total:.4g} s [{elapsed}<{remaining}{postfix}]")
+        else:
+            self.bar = tqdm(total=analysis.total_steps, initial=start.index if start is not None else 0,
+                            desc=analysis.case.name, unit="step", leave=False)
 
     def on_step(self, step: Step) -> None:
-        if self.bar is not None and step.index > 0:
+        if self.bar is None or step.index == 0:
+            return
+        if self.span is not None:
+            self.bar.update(min(step.time_s, self.span) - self.time_s)
+            self.time_s = min(step.time_s, self.span)
+        else:
             self.bar.update(1)
-            self.bar.set_postfix_str(f"t = {step.time_s:.4g} s", refresh=False)
+        self.bar.set_postfix_str(self.analysis.progress_note(step), refresh=False)
 
     def close(self) -> None:
         if self.bar is not None:
@@ -191,7 +204,7 @@ def execute(analysis: Analysis, out: str | Path, progress: bool = True,
         if resume is not None:  # after every refusal: the run directory now continues the earlier run
             log.info("%s: restarting from %s (step %d, t = %.6g s)", case.name, resume.path, resume.step,
                      resume.time_s)
-        bar = _Progress(analysis, progress, start.index if start is not None else 0)
+        bar = _Progress(analysis, progress, start)
         solve_started = time.perf_counter()
         try:
             for step in (analysis.steps(start) if start is not None else analysis.steps()):
