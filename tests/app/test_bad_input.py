@@ -640,6 +640,9 @@ add("coupled_platen_bad_component", sub("coupled", 'type = "traction"\nregion = 
                                         PLATEN.replace('"z"', '"y"') + "force_N = 1.0"), "component")
 add("coupled_platen_force_nan", sub("coupled", 'type = "traction"\nregion = "z_max"\nz_Pa = 1.0e6',
                                     PLATEN + "force_N = nan"), "force_N")
+add("coupled_platen_on_prescribed_nodes", sub("coupled", 'type = "traction"\nregion = "z_max"\nz_Pa = 1.0e6',
+                                             PLATEN + 'force_N = 1.0\n\n[[bc]]\ntype = "displacement"\n'
+                                             'region = "z_max"\nz_m = 0.0'), "[[bc]] #2", "'top'", "displacement")
 add("coupled_thermal_bc_isothermal", sub(sub("coupled", 'mode = "coupled"', 'mode = "isothermal"'),
                                          'type = "traction"\nregion = "z_max"\nz_Pa = 1.0e6',
                                          'type = "heat_flux"\nregion = "z_max"\nvalue_W_m2 = 1.0e3'),

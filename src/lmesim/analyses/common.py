@@ -287,6 +287,17 @@ class MeshAnalysis(Analysis):
         scale = float(np.ptp(self.disc.nodes, axis=0).max())
         return nodes_in & (np.abs(self.disc.nodes[:, 0]) <= 1e-9 * scale)
 
+    def axis_nodes(self) -> np.ndarray:
+        """(n,) mask of the nodes on the axis r = 0 of an axisymmetric body (none otherwise).
+
+        Their u_r is held at 0: the axis is on the boundary of the nodes' convex hull, where
+        only its own nodes' shape functions are non-zero (weak Kronecker property 3.1), so
+        u_r(r = 0) is theirs; left free, the Taylor bar's axis node opened a hole of 0.77 mm
+        at the centre of the impact face.
+        """
+        everywhere = np.ones(self.disc.n_nodes, dtype=bool)
+        return self.on_axis(everywhere) if self.disc.kind == "axisymmetric" else ~everywhere
+
     def given_components(self, bc: dict[str, Any], unit: str) -> set[str]:
         """Components c whose ``<c>_<unit>`` key a [[bc]] gives; CaseError for none or one that does not exist."""
         comps = self.components()

@@ -119,6 +119,8 @@ class ElasticStatic(MeshAnalysis):
             else:
                 self._tracts.append(Traction(self.regions(bc, False), [
                     time_value(bc[f"{c}_Pa"], where, case.src) if c in given else 0.0 for c in comps]))
+        if self.axis_nodes().any():  # u_r = 0 on the axis (first: a [[bc]] r_m = 0 there agrees with it)
+            self._disps.insert(0, NodalValue(self.axis_nodes(), 0.0, 0))
         ref = case.get("reference")
         if ref:
             self._amap = _matrix(case, ref["map"], disc.dim, "[reference] map")

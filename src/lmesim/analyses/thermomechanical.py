@@ -195,6 +195,7 @@ class Thermomechanical(CoupledOutputs):
         n = disc.n_nodes
         self.constraints = Constraints(n * stride)
         self._fluxes, self._convection, self._tractions, self._platens = [], [], [], []
+        self._platen_where: dict[str, str] = {}
         fixed_u = np.zeros((n, d), dtype=bool)
         tied = np.zeros(n * stride, dtype=bool)
         normals = disc.boundary.normals[disc.boundary.qfacet]
@@ -233,6 +234,10 @@ class Thermomechanical(CoupledOutputs):
             elif kind == "convection":
                 self._convection.append(Convection(self.regions(bc, False), bc["h_W_m2K"],
                                                    time_value(bc["air_temperature_K"], where, case.src)))
+        axis = np.flatnonzero(self.axis_nodes() & ~fixed_u[:, 0])
+        if axis.size:
+            fixed_u[axis, 0] = True
+            self.constraints.fix(axis * stride, 0.0)
         if case["thermal"]["mode"] == "isothermal":
             T0 = case["initial"]["temperature_K"]
             self.constraints.fix(np.arange(n) * stride + d, T0)
@@ -241,10 +246,15 @@ class Thermomechanical(CoupledOutputs):
             self._impact_face()  # a bad [shape] impact_face fails here, before the run, not at its end
         if case["dynamics"]["mode"] == "quasi_static":
             self._check_rigid_modes(stride)
-        try:
-            self.constraints.matrix()
-        except ValueError as exc:
-            raise case.error(f"[[bc]] rigid_platen: {exc}") from None
+        fixed_dofs = np.zeros(n * stride, dtype=bool)
+        fixed_dofs[(np.arange(n)[:, None] * stride + np.arange(d))[fixed_u]] = True
+        for name, dofs in self._platens:
+            clash = np.count_nonzero(fixed_dofs[dofs])
+            if clash:
+                raise case.error(f"{self._platen_where[name]}: platen {name!r} acts on {clash} node(s) whose "
+                                 "displacement along its component a displacement [[bc]] prescribes (or the axis "
+                                 "holds, u_r = 0): take them out of one of the regions")
+        self.constraints.matrix()
         dyn = case["dynamics"]
         self._gravity = (_vector(case, dyn["body_force_m_s2"], d, "[dynamics] body_force_m_s2")
                          if dyn["body_force_m_s2"] is not None else None)
@@ -273,6 +283,7 @@ class Thermomechanical(CoupledOutputs):
         tied[dofs] = True
         self.constraints.tie(TiedGroup(bc["name"], dofs, **{drive: lambda t, v=value: _at(v, t)}))
         self._platens.append((bc["name"], dofs))
+        self._platen_where[bc["name"]] = bc["where"]
 
     def build_model(self) -> None:
         case = self.case
