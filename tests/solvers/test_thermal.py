@@ -110,3 +110,14 @@ def test_lumped_capacity_removes_the_undershoot_and_stays_within_one_percent():
     p_lump = ThermalProblem(p_cons.bb, RHO, CAP, COND, p_cons.temperatures, lumped_capacity=True)
     np.testing.assert_allclose(p_lump.m.sum(), p_cons.m.sum(), rtol=1e-12)
     assert p_lump.m.nnz == p_cons.bb.disc.n_nodes and p_lump.m.diagonal().min() > 0
+
+
+def test_step_numbers_in_messages_continue_after_a_restart():
+    """A restart steps a slice of the grid; a failure there names the step of the whole run."""
+    problem = _plate(6, 2)
+    temps = problem.transient(np.full(problem.bb.disc.n_nodes, 293.15), np.array([100.0, 110.0, 120.0]),
+                              first_step=11)
+    next(temps)
+    assert problem.transient_system(10.0).what == "transient conduction, step 11 (t = 110 s)"
+    next(temps)
+    assert problem.transient_system(10.0).what == "transient conduction, step 12 (t = 120 s)"

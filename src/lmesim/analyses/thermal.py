@@ -265,7 +265,7 @@ class ThermalTransient(_Thermal):
             begin = 0
         else:  # a restart: backward Euler needs only the last field; the grid is the same
             first, begin = start.state, start.index
-        for index, (t, temp) in enumerate(self.problem.transient(first, times[begin:]), start=begin + 1):
+        for index, (t, temp) in enumerate(self.problem.transient(first, times[begin:], begin + 1), start=begin + 1):
             self.check_physical(temp, f"step {index} (t = {t:.6g} s)")
             yield Step(index, t, temp)
 

@@ -19,6 +19,7 @@ import numpy as np
 #: VTK cell type ids by name
 CELL_TYPES = {"vertex": 1, "line": 3, "triangle": 5, "tetra": 10}
 
+
 def quoteattr(text: str) -> str:
     """``text`` as a double-quoted XML attribute value (xml.sax.saxutils would import urllib, 15 ms)."""
     return '"' + (str(text).replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")

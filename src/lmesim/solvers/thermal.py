@@ -172,13 +172,15 @@ class ThermalProblem:
         """Steady temperature coefficients (n,), K."""
         return self.steady_system().solve(self.load(t), t)
 
-    def transient(self, initial: np.ndarray, times: np.ndarray) -> Iterator[tuple[float, np.ndarray]]:
+    def transient(self, initial: np.ndarray, times: np.ndarray,
+                  first_step: int = 1) -> Iterator[tuple[float, np.ndarray]]:
         """Backward-Euler steps; yields ``(t, T)`` at each of ``times[1:]``.
 
         initial : (n,) temperature coefficients at ``times[0]`` (K)
+        first_step : number of the step to ``times[1]`` in messages (a restart continues the count)
         """
         temp = np.array(initial, dtype=float)
-        for step, (t0, t1) in enumerate(zip(times[:-1], times[1:], strict=True), start=1):
+        for step, (t0, t1) in enumerate(zip(times[:-1], times[1:], strict=True), start=first_step):
             dt = float(t1 - t0)
             system = self.transient_system(dt)
             system.what = f"transient conduction, step {step} (t = {t1:.6g} s)"
