@@ -20,41 +20,11 @@ from pathlib import Path
 import pytest
 
 from lmesim.app.cli import main
+from tests.plate_case import plate_case
 
 #: A transient case of many small, cheap steps: it runs for minutes unless interrupted.
-LONG_TRANSIENT = """
-[case]
-name = "long"
-analysis = "thermal_transient"
-
-[geometry]
-shape = "rectangle"
-origin_m = [0.0, 0.0]
-size_m = [0.3, 0.1]
-divisions = [6, 2]
-
-[material]
-density_kg_m3 = 7850.0
-conductivity_W_mK = 46.0
-heat_capacity_J_kgK = 500.0
-
-[[bc]]
-type = "temperature"
-region = "x_min"
-value_K = 793.15
-
-[time]
-end_s = 200000.0
-dt_s = 1.0
-
-[[probe]]
-name = "mid"
-point = [0.05, 0.05]
-
-[output]
-field_every = 20000
-plots = true
-"""
+LONG_TRANSIENT = plate_case("long", end_s=200000.0, dt_s=1.0, probe_x=0.05,
+                            output="field_every = 20000\nplots = true")
 
 STARTUP_S = 15.0  # bounded wait for the first history rows (imports, numba cache, basis)
 STOP_S = 10.0  # bounded wait for the run to stop after the signal

@@ -5,42 +5,14 @@ import sys
 
 import pytest
 
-CASE = """
-[case]
-name = "lazy"
-analysis = "thermal_transient"
+from tests.plate_case import plate_case
 
-[geometry]
-shape = "rectangle"
-size_m = [0.3, 0.1]
-divisions = [6, 2]
-
-[material]
-density_kg_m3 = 7850.0
-conductivity_W_mK = 46.0
-heat_capacity_J_kgK = 500.0
-
-[[bc]]
-type = "temperature"
-region = "x_min"
-value_K = 793.15
-
-[time]
-end_s = 100.0
-dt_s = 10.0
-
-[[probe]]
-name = "mid"
-point = [0.15, 0.05]
-
-[output]
-field_every = 5
-plots = {plots}
-"""
+CASE = plate_case("lazy", probe_x=0.15, output="field_every = 5\nplots = {plots}")
 
 RUN = """
 import sys
 import lmesim
+
 summary = lmesim.run_case(sys.argv[1], sys.argv[2], progress=False)
 assert summary["status"] == "completed", summary
 print(",".join(m for m in ("matplotlib", "meshio", "tqdm") if m in sys.modules))

@@ -14,32 +14,9 @@ from lmesim.io.checkpoint import (
     latest_checkpoint,
     read_checkpoint,
 )
+from tests.plate_case import PLATE_CASE
 
-CASE = """
-[case]
-name = "plate"
-analysis = "thermal_transient"
-
-[geometry]
-shape = "rectangle"
-origin_m = [0.0, 0.0]
-size_m = [0.3, 0.1]
-divisions = [6, 2]
-
-[material]
-density_kg_m3 = 7850.0
-conductivity_W_mK = 46.0
-heat_capacity_J_kgK = 500.0
-
-[[bc]]
-type = "temperature"
-region = "x_min"
-value_K = 793.15
-
-[time]
-end_s = 100.0
-dt_s = 10.0
-"""
+CASE = PLATE_CASE
 
 META = {"analysis": "thermal_transient", "case": "plate", "case_hash": "x", "time_s": 0.1, "history_rows": 3,
         "frames": 1, "framed_step": 0, "wall_time_s": 0.5}
