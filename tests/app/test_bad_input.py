@@ -642,7 +642,12 @@ add("coupled_platen_force_nan", sub("coupled", 'type = "traction"\nregion = "z_m
                                     PLATEN + "force_N = nan"), "force_N")
 add("coupled_platen_on_prescribed_nodes", sub("coupled", 'type = "traction"\nregion = "z_max"\nz_Pa = 1.0e6',
                                              PLATEN + 'force_N = 1.0\n\n[[bc]]\ntype = "displacement"\n'
-                                             'region = "z_max"\nz_m = 0.0'), "[[bc]] #2", "'top'", "displacement")
+                                             'region = "z_max"\nz_m = 0.0'), "[[bc]] #2", "'top'",
+    "along z [[bc]] #3 prescribes")
+add("elastic_platen_on_prescribed_nodes",
+    sub("elastic", 'type = "traction"\nregion = "x_max"\nx_Pa = 1.0e6',
+        'type = "rigid_platen"\nregion = "x_min"\nname = "left"\ncomponent = "x"\nforce_N = 1.0'),
+    "[[bc]] #2", "'left'", "[[bc]] #1 prescribes")
 add("coupled_thermal_bc_isothermal", sub(sub("coupled", 'mode = "coupled"', 'mode = "isothermal"'),
                                          'type = "traction"\nregion = "z_max"\nz_Pa = 1.0e6',
                                          'type = "heat_flux"\nregion = "z_max"\nvalue_W_m2 = 1.0e3'),

@@ -327,3 +327,22 @@ def test_unchanged_geometry_is_encoded_once(tmp_path, monkeypatch):
         run.write_frame(_frame(float(k)))
     assert encoded.count("Points") == 2 and encoded.count("connectivity") == 2  # nodes and points, once each
     assert encoded.count("T_K") == 8
+
+
+def test_a_frame_is_written_whole_or_not_at_all(tmp_path, monkeypatch):
+    """A write interrupted before its rename leaves no truncated .vtu; reusing the directory removes the rest."""
+    run = RunDirectory(tmp_path / "run", [])
+    run.write_frame(_frame(0.0))
+
+    def killed(src, dst):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(os, "replace", killed)
+    with pytest.raises(KeyboardInterrupt):
+        run.write_frame(_frame(1.0))
+    monkeypatch.undo()
+    fields = tmp_path / "run" / "fields"
+    assert not (fields / "nodes_00001.vtu").exists() and not (fields / "points_00001.vtu").exists()
+    assert (fields / "nodes_00001.vtu.partial").exists()
+    RunDirectory(tmp_path / "run", [])
+    assert not list(fields.glob("*.partial"))

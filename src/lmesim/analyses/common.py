@@ -298,6 +298,26 @@ class MeshAnalysis(Analysis):
         everywhere = np.ones(self.disc.n_nodes, dtype=bool)
         return self.on_axis(everywhere) if self.disc.kind == "axisymmetric" else ~everywhere
 
+    #: how :meth:`check_platen_clashes` names the axis condition
+    AXIS_CONDITION = "the axis r = 0 (u_r = 0 there)"
+
+    def check_platen_clashes(self, platens: list[tuple[str, str, np.ndarray, int]],
+                             prescribed: list[tuple[str, np.ndarray, int]]) -> None:
+        """CaseError naming both conditions when a platen acts on a prescribed displacement.
+
+        platens : (where, name, node mask, component) of each rigid_platen [[bc]]
+        prescribed : (where, node mask, component) of each prescribed displacement
+        """
+        comps = self.components()
+        for where, name, nodes, comp in platens:
+            for other, fixed, fixed_comp in prescribed:
+                both = np.flatnonzero(nodes & fixed) if fixed_comp == comp else np.empty(0, dtype=int)
+                if both.size:
+                    x = ", ".join(f"{v:.4g}" for v in self.disc.nodes[both[0]])
+                    raise self.case.error(f"{where}: platen {name!r} acts on {both.size} node(s) whose "
+                                          f"displacement along {comps[comp]} {other} prescribes, e.g. the node at "
+                                          f"({x}) m: take them out of one of the regions")
+
     def given_components(self, bc: dict[str, Any], unit: str) -> set[str]:
         """Components c whose ``<c>_<unit>`` key a [[bc]] gives; CaseError for none or one that does not exist."""
         comps = self.components()

@@ -94,17 +94,21 @@ class ElasticStatic(MeshAnalysis):
         case, disc = self.case, self.disc
         comps = self.components()
         self._disps, self._tracts, self._platens = [], [], []
+        prescribed: list[tuple[str, np.ndarray, int]] = []  # (where, nodes, component) of displacements
+        platens: list[tuple[str, str, np.ndarray, int]] = []
         for bc in case.bcs:
             where = bc["where"]
             if bc["type"] == "rigid_platen":
                 nodes_in, i, drive, value = self.platen_condition(bc, {p.name for p in self._platens})
                 self._platens.append(RigidPlaten(bc["name"], nodes_in, i, **{drive: value}))
+                platens.append((where, bc["name"], nodes_in, i))
                 continue
             if bc["type"] == "affine_displacement":
                 nodes_in = self.regions(bc, True)
                 amap = _matrix(case, bc["map"], disc.dim, f"{where} map")
                 for i in range(disc.dim):
                     self._disps.append(NodalValue(nodes_in, _affine_component(amap, i), i))
+                    prescribed.append((where, nodes_in, i))
                 continue
             unit = "m" if bc["type"] == "displacement" else "Pa"
             given = self.given_components(bc, unit)
@@ -116,11 +120,14 @@ class ElasticStatic(MeshAnalysis):
                 for i, c in enumerate(comps):
                     if c in given:
                         self._disps.append(NodalValue(nodes_in, time_value(bc[f"{c}_m"], where, case.src), i))
+                        prescribed.append((where, nodes_in, i))
             else:
                 self._tracts.append(Traction(self.regions(bc, False), [
                     time_value(bc[f"{c}_Pa"], where, case.src) if c in given else 0.0 for c in comps]))
         if self.axis_nodes().any():  # u_r = 0 on the axis (first: a [[bc]] r_m = 0 there agrees with it)
             self._disps.insert(0, NodalValue(self.axis_nodes(), 0.0, 0))
+            prescribed.append((self.AXIS_CONDITION, self.axis_nodes(), 0))
+        self.check_platen_clashes(platens, prescribed)
         ref = case.get("reference")
         if ref:
             self._amap = _matrix(case, ref["map"], disc.dim, "[reference] map")

@@ -16,7 +16,14 @@ from collections.abc import Callable
 from typing import Any
 
 from lmesim.core.schema import Key, in_range, one_of
-from lmesim.solvers.linear import AMG_TOL, AUTO_AMG_MIN_UNKNOWNS, LINEAR_SOLVERS, pardiso_available
+from lmesim.solvers.linear import (
+    AMG_TOL,
+    AUTO_AMG_MIN_UNKNOWNS,
+    AUTO_AMG_MIN_UNKNOWNS_REUSED,
+    LINEAR_SOLVERS,
+    PARDISO_MIN_UNKNOWNS,
+    pardiso_available,
+)
 
 #: Tightest and loosest accepted ``amg_tol``: below 1e-14 round-off stops the iteration short
 #: of it; above 1e-8 the solution can fail the residual check of every solve.
@@ -38,11 +45,13 @@ def linear_solver_choice(*choices: str) -> Callable[[Any], str | None]:
 
 
 #: what "direct" means, for the key descriptions
-DIRECT_DOC = "direct (MKL PARDISO where installed, else SuperLU) | superlu | pardiso"
+DIRECT_DOC = (f"direct (MKL PARDISO from {PARDISO_MIN_UNKNOWNS:,} unknowns where installed, else SuperLU; "
+              "SuperLU for a matrix solved every step) | superlu | pardiso")
 
 LINEAR_SOLVER_KEYS: dict[str, Key] = {
-    "linear_solver": Key(str, "auto", f"auto (direct below {AUTO_AMG_MIN_UNKNOWNS:,} unknowns or for an indefinite "
-                         f"matrix, AMG above) | {DIRECT_DOC} | amg (pyamg smoothed aggregation preconditioning "
+    "linear_solver": Key(str, "auto", f"auto (direct below {AUTO_AMG_MIN_UNKNOWNS:,} unknowns, "
+                         f"{AUTO_AMG_MIN_UNKNOWNS_REUSED:,} for a transient's step matrix, or for an indefinite "
+                         f"matrix; AMG above) | {DIRECT_DOC} | amg (pyamg smoothed aggregation preconditioning "
                          "CG; BiCGStab/GMRES with the non-symmetric test-side correction)",
                          linear_solver_choice(*LINEAR_SOLVERS)),
     "amg_tol": Key(float, AMG_TOL, "relative residual |A x - b| / |b| (2-norm) at which the AMG iteration stops, "

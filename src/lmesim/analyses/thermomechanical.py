@@ -92,8 +92,9 @@ SOLVER = {
                       "[1e-14, 1e-3]", in_range(1e-14, 1e-3, closed=True)),
     "max_iterations": Key(int, 25, "Newton iterations per step before the step is cut", at_least(2)),
     "line_search": Key(bool, True, "backtracking line search on the residual norm"),
-    "linear_solver": Key(str, "direct", f"solver of the symmetric indefinite tangent: {DIRECT_DOC} "
-                         "(AMG needs a definite matrix)", linear_solver_choice("direct", "superlu", "pardiso")),
+    "linear_solver": Key(str, "direct", f"solver of the symmetric indefinite tangent: {DIRECT_DOC}; auto is "
+                         "direct (AMG needs a definite matrix)",
+                         linear_solver_choice("auto", "direct", "superlu", "pardiso")),
 }
 
 INITIAL = {
@@ -183,7 +184,8 @@ class Thermomechanical(CoupledOutputs):
     def progress_note(self, step: Step) -> str:
         report = step.state.get("report")
         its = f", {report.iterations} Newton it." if report is not None else ""
-        cuts = f", {step.state['cuts']} cuts" if step.state.get("cuts") else ""
+        n_cuts = step.state.get("cuts", 0)
+        cuts = f", {n_cuts} cut{'s' if n_cuts > 1 else ''}" if n_cuts else ""
         return f"step {step.index}, dt = {step.state.get('dt', 0.0):.3g} s{its}{cuts}"
 
     # -- building ------------------------------------------------------------------------
@@ -195,7 +197,8 @@ class Thermomechanical(CoupledOutputs):
         n = disc.n_nodes
         self.constraints = Constraints(n * stride)
         self._fluxes, self._convection, self._tractions, self._platens = [], [], [], []
-        self._platen_where: dict[str, str] = {}
+        self._prescribed: list[tuple[str, np.ndarray, int]] = []  # (where, nodes, component) of displacements
+        self._platen_checks: list[tuple[str, str, np.ndarray, int]] = []
         fixed_u = np.zeros((n, d), dtype=bool)
         tied = np.zeros(n * stride, dtype=bool)
         normals = disc.boundary.normals[disc.boundary.qfacet]
@@ -213,6 +216,7 @@ class Thermomechanical(CoupledOutputs):
                         value = time_value(bc[f"{c}_m"], where, case.src)
                         idx = np.flatnonzero(nodes_in)
                         fixed_u[idx, i] = True
+                        self._prescribed.append((where, nodes_in, i))
                         self.constraints.fix(idx * stride + i, lambda t, v=value, k=idx.size: np.full(k, _at(v, t)))
             elif kind == "traction":
                 given = self.given_components(bc, "Pa")
@@ -246,14 +250,8 @@ class Thermomechanical(CoupledOutputs):
             self._impact_face()  # a bad [shape] impact_face fails here, before the run, not at its end
         if case["dynamics"]["mode"] == "quasi_static":
             self._check_rigid_modes(stride)
-        fixed_dofs = np.zeros(n * stride, dtype=bool)
-        fixed_dofs[(np.arange(n)[:, None] * stride + np.arange(d))[fixed_u]] = True
-        for name, dofs in self._platens:
-            clash = np.count_nonzero(fixed_dofs[dofs])
-            if clash:
-                raise case.error(f"{self._platen_where[name]}: platen {name!r} acts on {clash} node(s) whose "
-                                 "displacement along its component a displacement [[bc]] prescribes (or the axis "
-                                 "holds, u_r = 0): take them out of one of the regions")
+        self.check_platen_clashes(self._platen_checks, self._prescribed
+                                  + [(self.AXIS_CONDITION, self.axis_nodes(), 0)])
         self.constraints.matrix()
         dyn = case["dynamics"]
         self._gravity = (_vector(case, dyn["body_force_m_s2"], d, "[dynamics] body_force_m_s2")
@@ -283,7 +281,7 @@ class Thermomechanical(CoupledOutputs):
         tied[dofs] = True
         self.constraints.tie(TiedGroup(bc["name"], dofs, **{drive: lambda t, v=value: _at(v, t)}))
         self._platens.append((bc["name"], dofs))
-        self._platen_where[bc["name"]] = bc["where"]
+        self._platen_checks.append((bc["where"], bc["name"], nodes_in, i))
 
     def build_model(self) -> None:
         case = self.case

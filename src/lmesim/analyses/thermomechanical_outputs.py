@@ -224,7 +224,8 @@ class CoupledOutputs(MeshAnalysis):
     def summary_info(self) -> dict[str, Any]:
         info = super().summary_info()
         info.update(n_unknowns=int(self.body.size), mode=self.case["dynamics"]["mode"],
-                    thermal=self.case["thermal"]["mode"], heating=self.material.heating)
+                    thermal=self.case["thermal"]["mode"], heating=self.material.heating,
+                    linear_solver=self.problem.linear_solver_name)
         last = getattr(self, "_last_state", None)
         if last is not None:
             info["energy_balance"] = self.energy_balance(last)

@@ -93,6 +93,11 @@ class _Progress:
             return
         from tqdm import tqdm
 
+        # log lines (step cuts) go through the bar instead of breaking it
+        from tqdm.contrib.logging import logging_redirect_tqdm
+
+        self._redirect = logging_redirect_tqdm()
+        self._redirect.__enter__()
         if self.span is not None:  # simulated time: the step count is not known in advance
             self.bar = tqdm(total=self.span, initial=self.time_s, desc=analysis.case.name, unit="s", leave=False,
                             bar_format="{l_bar}{bar}| t = {n:.4g} / {total:.4g} s [{elapsed}<{remaining}{postfix}]")
@@ -113,6 +118,8 @@ class _Progress:
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
+            self._redirect.__exit__(None, None, None)
+            self.bar = None
 
 
 class _Checkpoints:

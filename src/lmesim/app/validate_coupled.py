@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import logging
+import re
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -55,29 +56,33 @@ class FinalPoints:
 
 
 def final_points(run_dir: Path) -> FinalPoints:
-    """Read the last material-point frame of a run directory."""
-    frames = sorted((run_dir / "fields").glob("points_*.vtu"))
-    if not frames:
-        raise FileNotFoundError(f"{run_dir}: no material-point frames")
-    m = meshio.read(frames[-1])
+    """Read the material-point frame that ends a run's ``fields/points.pvd`` series."""
+    series = run_dir / "fields" / "points.pvd"
+    files = re.findall(r'file="([^"]+)"', series.read_text()) if series.is_file() else []
+    if not files:
+        raise FileNotFoundError(f"{series}: no material-point frames")
+    m = meshio.read(run_dir / "fields" / files[-1])
     return FinalPoints(m.points[:, :2], m.point_data["reference_position_m"][:, :2], m.point_data["weight_m3"],
                        {k: np.asarray(v) for k, v in m.point_data.items() if np.ndim(v) == 1})
 
 
 def checkerboard_index(points: FinalPoints, name: str = "pressure_Pa") -> float:
-    """RMS of a point field's deviation from the mean of its nearest reference neighbours, over its RMS.
+    """RMS deviation of a point field from the mean of its nearest reference neighbours, over
+    the field's standard deviation (both weighted by the points' volumes).
 
     A smooth field gives a small value (its second differences); the checkerboard
     pressure modes of volumetric locking (figure 4.11-f) alternate from point to point
-    and give a value of order one.
+    and give a value of order one. A uniform offset leaves it unchanged.
     """
     p = points.fields[name]
-    tree = cKDTree(points.reference)
-    _, idx = tree.query(points.reference, k=CHECKERBOARD_NEIGHBOURS + 1)
-    neighbour_mean = p[idx[:, 1:]].mean(axis=1)
     w = points.weight
-    rms = np.sqrt(np.sum(w * p**2) / w.sum())
-    return float(np.sqrt(np.sum(w * (p - neighbour_mean) ** 2) / w.sum()) / rms) if rms > 0 else 0.0
+    k = min(CHECKERBOARD_NEIGHBOURS, p.size - 1)
+    if k < 1:
+        return 0.0
+    _, idx = cKDTree(points.reference).query(points.reference, k=k + 1)
+    deviation = p - p[idx[:, 1:]].mean(axis=1)
+    spread = np.sqrt(np.sum(w * (p - np.sum(w * p) / w.sum()) ** 2) / w.sum())
+    return float(np.sqrt(np.sum(w * deviation**2) / w.sum()) / spread) if spread > 0 else 0.0
 
 
 def _run(name: str, out: Path, overrides: dict | None = None) -> dict[str, Any]:
@@ -87,6 +92,11 @@ def _run(name: str, out: Path, overrides: dict | None = None) -> dict[str, Any]:
 
 def _fmt(v: float | None, spec: str = ".2f") -> str:
     return "—" if v is None else format(v, spec)
+
+
+def _percent(v: float | None) -> str:
+    """A relative value (null in summary.json when not finite) as a percentage."""
+    return "—" if v is None else f"{100 * v:.2f}"
 
 
 def _last_row(run_dir: Path) -> dict[str, float]:
@@ -118,11 +128,11 @@ def locking_study(out: Path, figdir: Path) -> tuple[list[str], dict[tuple[float,
     for (gamma, label), entry in results.items():
         s = entry["summary"]
         m = s.get("metrics", {})
-        status = "" if s["status"] == "completed" else f" ({s['status']} at t = {s.get('last_time_s', 0):.3g} s)"
+        status = "" if s["status"] == "completed" else f" ({s['status']} at t = {_fmt(s.get('last_time_s'), '.3g')} s)"
         rows.append(f"| {gamma} | {label}{status} | {_fmt(m.get('final_length_mm'))} | "
                     f"{_fmt(m.get('mushroom_radius_mm'))} | {_fmt(m.get('max_eq_plastic_strain'))} | "
                     f"{_fmt(m.get('max_von_mises_MPa'), '.0f')} | {_fmt(entry.get('checkerboard'), '.3f')} | "
-                    f"{_fmt(100 * m['energy_relative_residual'] if 'energy_relative_residual' in m else None)} % | "
+                    f"{_percent(m.get('energy_relative_residual'))} % | "
                     f"{s.get('steps', '—')} | {s.get('wall_time_s', 0):.0f} |")
     _locking_figure(results, "pressure_Pa", 1e-6, "pressure, MPa", "RdBu_r", figdir / "taylor_locking_pressure.png")
     _locking_figure(results, "eq_plastic_strain", 1.0, "effective plastic strain", "viridis",
@@ -197,7 +207,7 @@ def _necking_table(found: dict[str, Any]) -> list[str]:
         m, last, s = f["metrics"], f["last"], f["summary"]
         rows.append(f"| {label} | {_fmt(m.get('neck_radius_mm'))} | {_fmt(last.get('T_K:centre'), '.1f')} | "
                     f"{_fmt(last.get('T_K:skin'), '.1f')} | {_fmt(m.get('min_temperature_K'), '.1f')} | "
-                    f"{_fmt(100 * m.get('energy_relative_residual', float('nan')))} % | {s.get('steps')} | "
+                    f"{_percent(m.get('energy_relative_residual'))} % | {s.get('steps')} | "
                     f"{s.get('wall_time_s', 0):.0f} |")
     return rows
 
@@ -210,28 +220,29 @@ def coupled_section(out: Path, figdir: Path) -> str:
     tb, tbt = found["taylor_bar"], found["taylor_bar_thermal"]
 
     def energy(f):
-        return 100 * f["metrics"].get("energy_relative_residual", float("nan"))
+        return _percent(f["metrics"].get("energy_relative_residual"))
 
     return COUPLED_TEMPLATE.format(
         taylor="\n".join(_taylor_table(found)), nb=CHECKERBOARD_NEIGHBOURS,
         tb_steps=tb["summary"].get("steps"), tb_wall=tb["summary"].get("wall_time_s", 0), tb_energy=energy(tb),
         tbt_steps=tbt["summary"].get("steps"), tbt_wall=tbt["summary"].get("wall_time_s", 0),
-        tbt_energy=energy(tbt), tbt_tmax=tbt["metrics"].get("max_temperature_K", float("nan")),
+        tbt_energy=energy(tbt), tbt_tmax=_fmt(tbt["metrics"].get("max_temperature_K"), ".0f"),
         necking="\n".join(_necking_table(found)), locking="\n".join(locking_rows))
 
 
 COUPLED_TEMPLATE = """## Coupled solver: Taylor bar (section 4.2, Table 4.2)
 
 `examples/taylor_bar.toml`: copper at 227 m/s, axisymmetric, impact face held in z and
-free radially (section 4.2), 5 x 50 divisions (306 nodes, 500 material points), gamma 1.0,
+free radially (section 4.2; its node on the axis, like every axis node, keeps u_r = 0),
+5 x 50 divisions (306 nodes, 500 material points), gamma 1.0,
 implicit Newmark (average acceleration), 80 us. `taylor_bar_thermal.toml` is the same bar
 with conduction on and the classic Taylor-Quinney heating (beta = 0.9).
 
 {taylor}
 
-taylor_bar: {tb_steps} steps, {tb_wall:.1f} s wall, energy balance residual {tb_energy:.2f} %.
+taylor_bar: {tb_steps} steps, {tb_wall:.1f} s wall, energy balance residual {tb_energy} %.
 taylor_bar_thermal: {tbt_steps} steps, {tbt_wall:.1f} s wall, energy balance residual
-{tbt_energy:.2f} %, peak temperature {tbt_tmax:.0f} K (at the centre of the impact face).
+{tbt_energy} %, peak temperature {tbt_tmax} K (at the centre of the impact face).
 
 ![Taylor bar, effective plastic strain](figures/taylor_bar_plastic_strain.png)
 ![Taylor bar with heating, temperature](figures/taylor_bar_thermal_temperature.png)
@@ -245,9 +256,9 @@ three quantities do not.
 The same bar for gamma 0.5, 1.0 and 1.8 on two node sets (5 x 50 and 10 x 100
 divisions) with 1 and 4 material points per triangle (the 4-point rule is the conical
 Gauss product, positive weights). The checkerboard index is the RMS deviation of each
-point's pressure from the mean of its {nb} nearest reference neighbours, over the RMS
-pressure: it is small for a smooth field and of order one for the point-to-point
-oscillation of volumetric locking (figure 4.11-f).
+point's pressure from the mean of its {nb} nearest reference neighbours, over the
+pressure's standard deviation: it is small for a smooth field and of order one for the
+point-to-point oscillation of volumetric locking (figure 4.11-f).
 
 {locking}
 

@@ -137,6 +137,8 @@ class RunDirectory:
                 for path in _owned_files(self.root):
                     if path.is_file():
                         path.unlink()
+                    # a frame's write in progress when its run was killed (io/vtu.py renames it when whole)
+                    path.with_name(path.name + ".partial").unlink(missing_ok=True)
             self._written: list[str] = []
             self._manifest = open(self.root / MANIFEST, "w")  # noqa: SIM115
             self._manifest.write("# files written by lmesim; reusing this directory removes them\n")
@@ -194,6 +196,8 @@ class RunDirectory:
             m = _FRAME.match(path.name)
             if m and int(m.group(2)) >= at.frames and path.name in owned:
                 path.unlink()
+        for name in owned:  # frames whose write the kill interrupted
+            (self.fields / (name + ".partial")).unlink(missing_ok=True)
         self._frames = frames
         for series, kept in frames.items():
             pvd = self.fields / f"{series}.pvd"

@@ -12,6 +12,7 @@ its fields plus one write. ParaView and meshio read the files.
 from __future__ import annotations
 
 import base64
+import os
 from pathlib import Path
 
 import numpy as np
@@ -86,4 +87,8 @@ class VTUWriter:
             values = np.asarray(values, dtype=float)
             parts.append(data_array(name, values, values.shape[1] if values.ndim == 2 else None))
         parts.append(b"</PointData>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n")
-        Path(path).write_bytes(b"".join(parts))
+        # whole or not at all: a run killed mid-write leaves no truncated frame
+        path = Path(path)
+        partial = path.with_name(path.name + ".partial")
+        partial.write_bytes(b"".join(parts))
+        os.replace(partial, path)

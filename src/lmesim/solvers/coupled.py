@@ -34,7 +34,7 @@ from lmesim.core.timefunctions import evaluate as evaluate_value
 from lmesim.physics.conditions import BoundaryFlux, Convection
 from lmesim.physics.thermomechanics import BodyTerms, CoupledBody
 from lmesim.solvers.constraints import Constraints
-from lmesim.solvers.linear import LinearSolver
+from lmesim.solvers.linear import LinearSolver, direct_solver
 from lmesim.solvers.newton import Evaluation, NewtonReport, NewtonSettings, newton
 
 
@@ -254,6 +254,19 @@ class CoupledProblem:
         e["plastic_work_J"] += float(np.dot(w, res.plastic_work))
         e["dissipated_J"] += float(np.dot(w, res.heat_source))
         return CoupledState(z1, v1, a1, state.time_s + dt, store, e, boundary_force, reaction, dt)
+
+    @property
+    def n_free(self) -> int:
+        """Unknowns of the reduced Newton system (the coupled dofs left by the constraints)."""
+        return int(self._t.shape[1])
+
+    @property
+    def linear_solver_name(self) -> str:
+        """The solver that factorises this problem's tangent ("superlu" or "pardiso" for "direct")."""
+        solver = self.solver or direct_solver(None, symmetric=True, definite=False)
+        if solver.name == "direct":
+            return direct_solver(self.n_free, symmetric=True, definite=False).name
+        return solver.name
 
     def initial_acceleration(self, state: CoupledState) -> np.ndarray:
         """``a_0`` (N,) from ``M a_0 = f_ext(0) - f_int(u_0)`` on the free displacement dofs (dynamics)."""
