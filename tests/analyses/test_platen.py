@@ -92,4 +92,5 @@ def test_platen_on_nodes_with_a_prescribed_displacement_is_refused(tmp_path, cap
     case = tmp_path / "block.toml"
     case.write_text(BLOCK.replace('region = "y_max"', 'region = "y_min"').replace("DRIVE", "force_N = 1.0"))
     assert main(["check", str(case)]) == 2
-    assert "also prescribed" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "[[bc]] #3: platen 'top'" in err and "along y [[bc]] #2 prescribes" in err
