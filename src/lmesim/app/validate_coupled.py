@@ -41,6 +41,10 @@ LOCKING_GAMMAS = (0.5, 1.0, 1.8)
 LOCKING_SETS = (("5 x 50, 1 point", [5, 50], 1), ("10 x 100, 1 point", [10, 100], 1),
                 ("5 x 50, 4 points", [5, 50], 4), ("10 x 100, 4 points", [10, 100], 4))
 
+#: The run plots the report shows (copied into docs/figures as <example>_<plot>).
+REPORT_PLOTS = {"taylor_bar": ("plastic_strain.png",), "taylor_bar_thermal": ("temperature.png",),
+                "convection_necking": ("temperature.png",), "convection_necking_coarse": ("temperature.png",)}
+
 #: Neighbours whose mean pressure a point's is compared with (the checkerboard index).
 CHECKERBOARD_NEIGHBOURS = 6
 
@@ -181,7 +185,7 @@ def examples_section(out: Path, figdir: Path) -> dict[str, Any]:
         run_dir = out / name
         summary = _run(name, run_dir)
         found[name] = {"summary": summary, "metrics": summary.get("metrics", {}), "last": _last_row(run_dir)}
-        for plot in ("temperature.png", "plastic_strain.png", "energy.png"):
+        for plot in REPORT_PLOTS.get(name, ()):
             if (run_dir / "plots" / plot).exists():
                 shutil.copyfile(run_dir / "plots" / plot, figdir / f"{name}_{plot}")
     return found
