@@ -209,4 +209,5 @@ class ElasticStatic(MeshAnalysis):
         return [PlotRequest("von_mises.png", "field", {
             "nodes": disc.nodes, "simplices": disc.simplices, "values": nodal_average(disc, s["von_mises"]),
             "label": "von Mises [Pa]", "title": f"{self.case.name}: von Mises stress, displacement x{scale:.3g}",
-            "displaced": disc.nodes + scale * s["u_nodes"], "axis_names": self.axis_names()})]
+            "displaced": disc.nodes + scale * s["u_nodes"], "axis_names": self.axis_names(),
+                    "mirror": self.disc.kind == "axisymmetric"})]

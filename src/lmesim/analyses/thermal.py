@@ -207,7 +207,8 @@ class _Thermal(MeshAnalysis):
             else:
                 out.append(PlotRequest("temperature_final.png", "field", {
                     "nodes": self.disc.nodes, "simplices": self.disc.simplices, "values": values, "label": "T [K]",
-                    "title": title, "axis_names": self.axis_names()}))
+                    "title": title, "axis_names": self.axis_names(),
+                    "mirror": self.disc.kind == "axisymmetric"}))
         return out
 
 

@@ -253,7 +253,8 @@ class CoupledOutputs(MeshAnalysis):
                     "nodes": self.disc.nodes, "simplices": self.disc.simplices,
                     "values": nodal_average(self.disc, pv[key]), "label": lab,
                     "title": f"{self.case.name}: {lab} at t = {last.time_s:.4g} s (deformed)",
-                    "displaced": self.disc.nodes + u_nodes, "axis_names": self.axis_names()}))
+                    "displaced": self.disc.nodes + u_nodes, "axis_names": self.axis_names(),
+                    "mirror": self.disc.kind == "axisymmetric"}))
         return out
 
     # -- checkpoints ---------------------------------------------------------------------

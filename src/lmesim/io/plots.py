@@ -7,6 +7,7 @@ module is imported only when plots are written. Text that comes from a case file
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -53,20 +54,57 @@ def plot_history(path: Path, columns: list[str], history: np.ndarray, ylabel: st
     fig.savefig(path, dpi=120)
 
 
+def _outline(simplices: np.ndarray) -> np.ndarray:
+    """(e, 2) node pairs of the boundary edges of a triangulation (edges of one triangle only)."""
+    edges = np.sort(np.concatenate([simplices[:, [0, 1]], simplices[:, [1, 2]], simplices[:, [2, 0]]]), axis=1)
+    unique, counts = np.unique(edges, axis=0, return_counts=True)
+    return unique[counts == 1]
+
+
 def plot_field(path: Path, nodes: np.ndarray, simplices: np.ndarray, values: np.ndarray,
                label: str, title: str, displaced: np.ndarray | None = None,
-               axis_names: tuple[str, str] = ("x [m]", "y [m]")) -> None:
-    """Filled contours of a nodal field on the triangulation (2D bodies)."""
+               axis_names: tuple[str, str] = ("x [m]", "y [m]"), mirror: bool = False) -> None:
+    """Filled contours of a nodal field on the triangulation (2D bodies).
+
+    With ``displaced`` the field is drawn on the deformed body and the reference body's
+    outline is drawn dashed. The figure's shape follows the body's: a tall body (a bar,
+    an axisymmetric section) gets a tall figure, so that it is not drawn as a sliver.
+    ``mirror`` draws an axisymmetric section on both sides of its axis (r < 0 mirrored).
+    """
+    if mirror:
+        flip = np.array([-1.0, 1.0])
+        n = nodes.shape[0]
+        simplices = np.vstack([simplices, simplices + n])
+        nodes = np.vstack([nodes, nodes * flip])
+        displaced = None if displaced is None else np.vstack([displaced, displaced * flip])
+        values = np.concatenate([values, values])
     xy = nodes if displaced is None else displaced
-    fig, ax = _subplots()
+    both = xy if displaced is None else np.vstack([nodes, displaced])
+    width, height = np.ptp(both[:, 0]), np.ptp(both[:, 1])
+    tall = height > 1.5 * width
+    # a tall body: 6.5 in of height, the width its own plus the colour bar's
+    size = (float(np.clip(6.5 * width / height + 2.0, 3.2, 7.0)), 7.0) if tall else (7.0, 4.2)
+    fig = Figure(figsize=size, constrained_layout=True)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
     tpc = ax.tripcolor(xy[:, 0], xy[:, 1], simplices, values, shading="gouraud", cmap="inferno")
-    fig.colorbar(tpc, ax=ax, label=label)
+    fig.colorbar(tpc, ax=ax, label=label, shrink=0.8 if tall else 1.0)
     if displaced is not None:
-        ax.triplot(nodes[:, 0], nodes[:, 1], simplices, color="0.6", lw=0.3)
+        from matplotlib.collections import LineCollection
+
+        edges = _outline(simplices)
+        if mirror:  # the two halves meet on the axis: not an outline
+            edges = edges[~np.all(nodes[edges, 0] == 0.0, axis=1)]
+        ax.add_collection(LineCollection(nodes[edges], colors="0.5", linewidths=0.8, linestyles="--",
+                                         label="reference"))
     ax.set_aspect("equal")
+    if tall:
+        from matplotlib.ticker import MaxNLocator
+
+        ax.xaxis.set_major_locator(MaxNLocator(nbins=2))
     ax.set_xlabel(axis_names[0])
     ax.set_ylabel(axis_names[1])
-    ax.set_title(_literal(title))
+    ax.set_title(textwrap.fill(_literal(title), 32 if tall else 70), fontsize=9)
     fig.savefig(path, dpi=120)
 
 
