@@ -253,3 +253,16 @@ air_temperature_K = {T0}
     np.testing.assert_allclose(T - T0, expected - T0, rtol=2e-3)
     eb = a.energy_balance(steps[-1].state["state"])
     assert eb["heat_out_J"] > 0 and eb["relative_residual"] < 1e-2
+
+
+def test_energy_balance_of_a_pulled_elastic_bar_is_half_force_times_stretch(tmp_path):
+    """External work of a dead traction ramped to sigma on a free-sided bar: sigma^2 V / (2 E) (uniaxial stress)."""
+    sigma, radius, length = 1.0e7, 0.01, 0.04
+    a, steps = _run(tmp_path, BAR + "\n[thermal]\nmode = \"isothermal\"\n" + _bc("displacement", "z_min", z_m=0.0)
+                    + _bc("traction", "z_max", z_Pa=f"{{times_s = [0.0, 1.0], values = [0.0, {sigma}]}}"))
+    balance = a.energy_balance(steps[-1].state["state"])
+    volume = math.pi * radius**2 * length
+    np.testing.assert_allclose(balance["external_work_J"], sigma**2 * volume / (2 * E), rtol=2e-3)
+    # one trapezoidal step on a response nonlinear at the order of the strain (5e-5, finite strain)
+    np.testing.assert_allclose(balance["stored_elastic_J"], balance["external_work_J"], rtol=2e-4)
+    assert balance["relative_residual"] < 2e-4
