@@ -27,7 +27,7 @@ from lmesim.geometry.nodesets import rz_section_nodes
 from lmesim.materials.presets import p265gh_convection_test
 from lmesim.materials.state import ConstitutiveUpdate
 from lmesim.physics.thermomechanics import CoupledBody
-from lmesim.solvers.linear import DirectSolver, checked_solve, direct_solver
+from lmesim.solvers.linear import DirectSolver, PardisoSolver, checked_solve, direct_solver, pardiso_available
 
 
 def _best(f, repeat=3):
@@ -74,12 +74,20 @@ def run(target: float) -> dict[str, float]:
     ks = (sp.diags(scale) @ kq @ sp.diags(scale)).tocsc()
     solver = direct_solver(ks.shape[0], symmetric=True, definite=False)
     t_factor, lu = _best(lambda: solver.factorize(ks), repeat=2)
-    t_superlu, _ = _best(lambda: DirectSolver().factorize(ks), repeat=2) if solver.name != "superlu" else (t_factor, 0)
+    # both direct solvers on the same matrix, whichever "direct" picked (the crossover of PARDISO_MIN_UNKNOWNS)
+    t_superlu, slu = (_best(lambda: DirectSolver().factorize(ks), repeat=2) if solver.name != "superlu"
+                      else (t_factor, lu))
+    t_pardiso = float("nan")
+    if pardiso_available():
+        t_pardiso, _ = (_best(lambda: PardisoSolver(True, False).factorize(ks), repeat=2) if solver.name != "pardiso"
+                        else (t_factor, 0))
     rhs = -terms.residual[free] * scale
     t_solve, _ = _best(lambda: checked_solve(lu, ks, rhs, "bench"))
+    t_superlu_solve, _ = _best(lambda: checked_solve(slu, ks, rhs, "bench"))
     return {"unknowns": body.size, "points": disc.points.count, "basis_s": t_basis, "pattern_s": t_pattern,
             "update_s": t_update, "residual_s": t_eval - t_update, "tangent_s": t_tangent + t_reduce,
             "factor_s": t_factor, "solve_s": t_solve, "solver": solver.name, "superlu_factor_s": t_superlu,
+            "pardiso_factor_s": t_pardiso, "superlu_solve_s": t_superlu_solve,
             "iteration_s": t_eval + t_tangent + t_reduce + t_factor + t_solve}
 
 
@@ -90,13 +98,14 @@ def main() -> None:
     print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS', 'all')}")
     print("| unknowns | points | update s | residual s | tangent s | solver | factorise s | solve s | iteration s "
-          "| SuperLU factorise s |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "| SuperLU factorise s | PARDISO factorise s | SuperLU solve s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for size in args.sizes:
         r = run(size)
         print(f"| {r['unknowns']} | {r['points']} | {r['update_s']:.3f} | {r['residual_s']:.3f} | "
               f"{r['tangent_s']:.3f} | {r['solver']} | {r['factor_s']:.3f} | {r['solve_s']:.3f} | "
-              f"{r['iteration_s']:.3f} | {r['superlu_factor_s']:.3f} |",
+              f"{r['iteration_s']:.3f} | {r['superlu_factor_s']:.3f} | {r['pardiso_factor_s']:.3f} | "
+              f"{r['superlu_solve_s']:.3f} |",
               flush=True)
 
 

@@ -128,8 +128,8 @@ _PARDISO_AVAILABLE: bool | None = None
 class PardisoSolver:
     """MKL PARDISO (through pypardiso): a multithreaded supernodal direct solver.
 
-    On the coupled u-T tangent of 9,834 unknowns (benchmarks/bench_coupled.py) it
-    factorises in 0.23 s against SuperLU's 0.56 s, and its symmetric types store and
+    On the coupled u-T tangent of 9,900 unknowns (benchmarks/bench_coupled.py) it
+    factorises in 0.29 s against SuperLU's 0.53 s, and its symmetric types store and
     factorise only the upper triangle (docs/performance.md, "Direct solvers").
 
     Parameters
@@ -176,7 +176,8 @@ class PardisoSolver:
 
 #: "direct" uses PARDISO from this many unknowns on: below it SuperLU is faster, PARDISO's
 #: symbolic analysis and call overhead costing more than its factorisation saves (coupled
-#: u-T tangent: 0.013 s against 0.026 s at 940 unknowns, 0.069 s against 0.058 s at 2,934;
+#: u-T tangent, benchmarks/bench_coupled.py: 0.016 s against 0.025 s at 960 unknowns, 0.064 s
+#: against 0.053 s at 2,970;
 #: docs/performance.md, "Direct solvers").
 PARDISO_MIN_UNKNOWNS = 2_500
 
@@ -201,9 +202,9 @@ def direct_solver(n_unknowns: int | None = None, symmetric: bool = True, definit
     :class:`PardisoSolver` from :data:`PARDISO_MIN_UNKNOWNS` unknowns on where MKL is
     installed, :class:`DirectSolver` (SuperLU) otherwise. With ``n_unknowns=None`` the
     choice is made for each matrix factorised. A ``reused`` matrix (a time-step matrix,
-    factorised once and solved every step) keeps SuperLU: its triangular solves cost a
-    third of PARDISO's on 2 threads (0.011 s against 0.028 s at 9,834 unknowns), which
-    outweighs the faster factorisation within a few tens of steps.
+    factorised once and solved every step) keeps SuperLU: its triangular solves cost
+    about half of PARDISO's on 2 threads (0.029 s against 0.041-0.064 s at 9,900 unknowns,
+    benchmarks/bench_coupled.py), which outweighs the faster factorisation within a few tens of steps.
     """
     if reused:
         return DirectSolver()
