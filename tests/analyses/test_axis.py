@@ -66,3 +66,17 @@ def test_elastic_solid_cylinder_holds_its_axis_and_matches_uniaxial_stress(tmp_p
     # uniform uniaxial stress: u_r = -nu sigma r / E, u_z = sigma z / E
     x = analysis.disc.nodes
     np.testing.assert_allclose(u[:, 0], 0.3 * 1e8 * x[:, 0] / 200e9, atol=1e-3 * 0.3 * 1e8 * 0.01 / 200e9)
+
+
+def test_a_radial_displacement_on_the_axis_is_refused(tmp_path):
+    import pytest
+
+    from lmesim.app.runner import check_case
+    from lmesim.core.errors import CaseError
+
+    path = tmp_path / "cylinder.toml"
+    path.write_text(ELASTIC.replace('region = "z_min"\nz_m = 0.0', 'region = "z_min"\nz_m = 0.0\nr_m = 0.001'))
+    with pytest.raises(CaseError, match=r"\[\[bc\]\] #1: r_m on nodes of the axis r = 0"):
+        check_case(path)
+    path.write_text(ELASTIC.replace('region = "z_min"\nz_m = 0.0', 'region = "z_min"\nz_m = 0.0\nr_m = 0.0'))
+    check_case(path)  # zero is what the axis holds anyway

@@ -648,6 +648,12 @@ add("elastic_platen_on_prescribed_nodes",
     sub("elastic", 'type = "traction"\nregion = "x_max"\nx_Pa = 1.0e6',
         'type = "rigid_platen"\nregion = "x_min"\nname = "left"\ncomponent = "x"\nforce_N = 1.0'),
     "[[bc]] #2", "'left'", "[[bc]] #1 prescribes")
+add("coupled_r_m_on_the_axis",
+    sub("coupled", 'region = "z_min"\nz_m = 0.0', 'region = "z_min"\nz_m = 0.0\nr_m = 0.001'),
+    "[[bc]] #1", "r_m", "axis r = 0")
+add("coupled_r_m_table_on_the_axis",
+    sub("coupled", 'region = "z_min"\nz_m = 0.0',
+        'region = "z_min"\nz_m = 0.0\nr_m = {times_s = [0.0, 1.0], values = [0.0, 1e-4]}'), "r_m", "axis r = 0")
 add("coupled_thermal_bc_isothermal", sub(sub("coupled", 'mode = "coupled"', 'mode = "isothermal"'),
                                          'type = "traction"\nregion = "z_max"\nz_Pa = 1.0e6',
                                          'type = "heat_flux"\nregion = "z_max"\nvalue_W_m2 = 1.0e3'),

@@ -301,6 +301,12 @@ class MeshAnalysis(Analysis):
     #: how :meth:`check_platen_clashes` names the axis condition
     AXIS_CONDITION = "the axis r = 0 (u_r = 0 there)"
 
+    def check_axis_displacement(self, bc: dict[str, Any], nodes_in: np.ndarray) -> None:
+        """CaseError for a non-zero ``r_m`` (a number or a time table) on nodes of the axis r = 0."""
+        if self.disc.kind == "axisymmetric" and bc.get("r_m") not in (None, 0.0) and self.on_axis(nodes_in).any():
+            raise self.case.error(f"{bc['where']}: r_m on nodes of the axis r = 0, where u_r is 0 (exclude the "
+                                  "axis from the region)")
+
     def check_platen_clashes(self, platens: list[tuple[str, str, np.ndarray, int]],
                              prescribed: list[tuple[str, np.ndarray, int]]) -> None:
         """CaseError naming both conditions when a platen acts on a prescribed displacement.

@@ -114,9 +114,7 @@ class ElasticStatic(MeshAnalysis):
             given = self.given_components(bc, unit)
             if bc["type"] == "displacement":
                 nodes_in = self.regions(bc, True)
-                if disc.kind == "axisymmetric" and bc["r_m"] not in (None, 0.0) and self.on_axis(nodes_in).any():
-                    raise case.error(f"{where}: r_m = {bc['r_m']:g} on nodes of the axis r = 0, where u_r is 0 "
-                                     "(exclude the axis from the region)")
+                self.check_axis_displacement(bc, nodes_in)
                 for i, c in enumerate(comps):
                     if c in given:
                         self._disps.append(NodalValue(nodes_in, time_value(bc[f"{c}_m"], where, case.src), i))

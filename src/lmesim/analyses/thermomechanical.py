@@ -197,7 +197,7 @@ class Thermomechanical(CoupledOutputs):
         n = disc.n_nodes
         self.constraints = Constraints(n * stride)
         self._fluxes, self._convection, self._tractions, self._platens = [], [], [], []
-        self._prescribed: list[tuple[str, np.ndarray, int]] = []  # (where, nodes, component) of displacements
+        prescribed: list[tuple[str, np.ndarray, int]] = []  # (where, nodes, component) of displacements
         self._platen_checks: list[tuple[str, str, np.ndarray, int]] = []
         fixed_u = np.zeros((n, d), dtype=bool)
         tied = np.zeros(n * stride, dtype=bool)
@@ -207,16 +207,13 @@ class Thermomechanical(CoupledOutputs):
             if kind == "displacement":
                 nodes_in = self.regions(bc, True)
                 given = self.given_components(bc, "m")
+                self.check_axis_displacement(bc, nodes_in)
                 for i, c in enumerate(comps):
                     if c in given:
-                        if disc.kind == "axisymmetric" and i == 0 and self.on_axis(nodes_in).any() \
-                                and bc["r_m"] != 0.0:
-                            raise case.error(f"{where}: r_m on nodes of the axis r = 0, where u_r is 0 (exclude "
-                                             "the axis from the region)")
                         value = time_value(bc[f"{c}_m"], where, case.src)
                         idx = np.flatnonzero(nodes_in)
                         fixed_u[idx, i] = True
-                        self._prescribed.append((where, nodes_in, i))
+                        prescribed.append((where, nodes_in, i))
                         self.constraints.fix(idx * stride + i, lambda t, v=value, k=idx.size: np.full(k, _at(v, t)))
             elif kind == "traction":
                 given = self.given_components(bc, "Pa")
@@ -250,8 +247,7 @@ class Thermomechanical(CoupledOutputs):
             self._impact_face()  # a bad [shape] impact_face fails here, before the run, not at its end
         if case["dynamics"]["mode"] == "quasi_static":
             self._check_rigid_modes(stride)
-        self.check_platen_clashes(self._platen_checks, self._prescribed
-                                  + [(self.AXIS_CONDITION, self.axis_nodes(), 0)])
+        self.check_platen_clashes(self._platen_checks, prescribed + [(self.AXIS_CONDITION, self.axis_nodes(), 0)])
         self.constraints.matrix()
         dyn = case["dynamics"]
         self._gravity = (_vector(case, dyn["body_force_m_s2"], d, "[dynamics] body_force_m_s2")

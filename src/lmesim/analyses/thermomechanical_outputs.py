@@ -155,9 +155,14 @@ class CoupledOutputs(MeshAnalysis):
         if self.probe_sf is not None:
             u, T = self.body.split(st.z)
             row += self.probe_sf.interpolate(u).ravel().tolist() + self.probe_sf.interpolate(T).tolist()
-        for _name, dofs in self._platens:
-            row += [float(st.z[dofs].mean()), float(st.reaction[dofs].sum()) if st.reaction is not None else 0.0]
+        for _name, u, force in self._platen_values(st):
+            row += [u, force]
         return row
+
+    def _platen_values(self, st: CoupledState) -> list[tuple[str, float, float]]:
+        """(name, displacement m, force N) of each rigid platen in a state."""
+        return [(name, float(st.z[dofs].mean()), float(st.reaction[dofs].sum()) if st.reaction is not None else 0.0)
+                for name, dofs in self._platens]
 
     # -- frames --------------------------------------------------------------------------
     def frame_due(self, step: Step) -> bool:
@@ -208,9 +213,9 @@ class CoupledOutputs(MeshAnalysis):
             out["mushroom_radius_mm"] = float(x[face, 0].max() * 1e3)
             outer = np.abs(X[:, 0] - X[:, 0].max()) <= 1e-9 * np.ptp(X, axis=0).max()
             out["neck_radius_mm"] = float(x[outer, 0].min() * 1e3)
-        for name, dofs in self._platens:
-            out[f"platen_u_m:{name}"] = float(st.z[dofs].mean())
-            out[f"platen_force_N:{name}"] = float(st.reaction[dofs].sum()) if st.reaction is not None else 0.0
+        for name, u, force in self._platen_values(st):
+            out[f"platen_u_m:{name}"] = u
+            out[f"platen_force_N:{name}"] = force
         return out
 
     def _impact_face(self) -> np.ndarray:

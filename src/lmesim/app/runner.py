@@ -180,8 +180,9 @@ def prepare(case: Case, build_basis: bool = True) -> Analysis:
     analysis = build_analysis(case)
     analysis.check()
     analysis.prepare(build_basis)
-    log.debug("%s: %s; prepared in %.3f s (%s)", case.name, analysis.describe(), time.perf_counter() - started,
-              ", ".join(f"{k} = {v}" for k, v in analysis.summary_info().items()))
+    if log.isEnabledFor(logging.DEBUG):  # summary_info is not free (the coupled one probes for PARDISO)
+        log.debug("%s: %s; prepared in %.3f s (%s)", case.name, analysis.describe(), time.perf_counter() - started,
+                  ", ".join(f"{k} = {v}" for k, v in analysis.summary_info().items()))
     return analysis
 
 

@@ -23,8 +23,8 @@ def _literal(text: str) -> str:
     return str(text).replace("$", r"\$")
 
 
-def _subplots() -> tuple[Figure, Any]:
-    fig = Figure(figsize=(7, 4.2), constrained_layout=True)
+def _subplots(figsize: tuple[float, float] = (7.0, 4.2)) -> tuple[Figure, Any]:
+    fig = Figure(figsize=figsize, constrained_layout=True)
     FigureCanvasAgg(fig)
     return fig, fig.add_subplot()
 
@@ -83,10 +83,7 @@ def plot_field(path: Path, nodes: np.ndarray, simplices: np.ndarray, values: np.
     width, height = np.ptp(both[:, 0]), np.ptp(both[:, 1])
     tall = height > 1.5 * width
     # a tall body: 6.5 in of height, the width its own plus the colour bar's
-    size = (float(np.clip(6.5 * width / height + 2.0, 3.2, 7.0)), 7.0) if tall else (7.0, 4.2)
-    fig = Figure(figsize=size, constrained_layout=True)
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot()
+    fig, ax = _subplots((float(np.clip(6.5 * width / height + 2.0, 3.2, 7.0)), 7.0) if tall else (7.0, 4.2))
     tpc = ax.tripcolor(xy[:, 0], xy[:, 1], simplices, values, shading="gouraud", cmap="inferno")
     fig.colorbar(tpc, ax=ax, label=label, shrink=0.8 if tall else 1.0)
     if displaced is not None:

@@ -123,10 +123,6 @@ class CoupledProblem:
         """The reduced unknowns q (nq,) of a full dof vector z (N,) (a group's mean for tied dofs)."""
         return (self._tt @ z) / self._counts
 
-    def expand(self, q: np.ndarray, t: float) -> np.ndarray:
-        """Full dofs z = T q + g(t), (N,)."""
-        return self._t @ q + self.constraints.offset(t)
-
     # -- boundary heat -------------------------------------------------------------------
     def _boundary_setup(self, z_n: np.ndarray, t: float, dt: float) -> dict:
         """What the boundary heat terms of a step need, computed once per step (not per iterate)."""
@@ -158,8 +154,7 @@ class CoupledProblem:
         return r, float(flow[flow > 0].sum()), float(-flow[flow < 0].sum())
 
     # -- the step ------------------------------------------------------------------------
-    def step(self, state: CoupledState, dt: float,
-             guess: np.ndarray | None = None) -> tuple[CoupledState, NewtonReport, BodyTerms]:
+    def step(self, state: CoupledState, dt: float) -> tuple[CoupledState, NewtonReport, BodyTerms]:
         """Advance ``state`` by ``dt`` seconds.
 
         Nothing is modified unless Newton converges; then the material-point store of
@@ -178,6 +173,11 @@ class CoupledProblem:
         f_ext = self.dead_load(t1)
         g_masters = self.constraints.master_loads(t1)
         u_mask = self._u_mask
+        # constant within the step: computed once, not at every Newton iterate and line-search trial
+        f_ext_u = np.where(u_mask, f_ext, 0.0)
+        g1 = self.constraints.offset(t1)
+        load_scale = max(float(np.abs(f_ext).max(initial=0.0)), float(np.abs(g_masters).max(initial=0.0)),
+                         body.force_floor)
         c_mass = 4.0 / dt**2
         inert_base = None
         if self.dynamic:
@@ -186,9 +186,9 @@ class CoupledProblem:
         r_fixed = self._boundary_setup(z_n, t1, dt)
 
         def evaluate(q: np.ndarray) -> Evaluation:
-            z = self.expand(q, t1)
+            z = self._t @ q + g1
             terms = body.evaluate(state.store, z, dt, heat, tangent=False)
-            r = terms.residual - np.where(u_mask, f_ext, 0.0)
+            r = terms.residual - f_ext_u
             r_b, q_in, q_out = self._boundary_heat(z, r_fixed)
             r[body.T_dofs] += r_b
             inertia = np.zeros(0)
@@ -205,19 +205,16 @@ class CoupledProblem:
                 return (self._tt @ k @ self._t).tocsc()
 
             rq = self._tt @ r - g_masters
-            fs = max(terms.force_scale, float(np.abs(f_ext).max(initial=0.0)),
-                     float(np.abs(inertia).max(initial=0.0)), float(np.abs(g_masters).max(initial=0.0)),
-                     body.force_floor)
+            fs = max(terms.force_scale, load_scale, float(np.abs(inertia).max(initial=0.0)))
             hs = max(terms.heat_scale, body.heat_floor)
             return Evaluation(rq, tangent, self._q_mech, self._q_heat, fs, hs, payload=(z, terms, r, (q_in, q_out)))
 
-        if guess is None:
-            # quasi-static: extrapolate the last step's motion (v = (z_n - z_n-1) / dt; 2 Newton
-            # iterations instead of 7-25 on the tension test). Dynamic: start from z_n; the
-            # Newmark velocity and acceleration oscillate after an impact and an extrapolation
-            # with them costs more iterations and smaller steps (Taylor bar: 25 % more
-            # iterations for 30 % less simulated time over 40 steps)
-            guess = z_n if self.dynamic else z_n + dt * state.v
+        # quasi-static: extrapolate the last step's motion (v = (z_n - z_n-1) / dt; 2 Newton
+        # iterations instead of 7-25 on the tension test). Dynamic: start from z_n; the
+        # Newmark velocity and acceleration oscillate after an impact and an extrapolation
+        # with them costs more iterations and smaller steps (Taylor bar: 25 % more
+        # iterations for 30 % less simulated time over 40 steps)
+        guess = z_n if self.dynamic else z_n + dt * state.v
         q0 = self.reduce(guess)
         q, ev, report = newton(evaluate, q0, self.newton_settings, self.solver, what=f"step to t = {t1:.6g} s")
         z1, terms, r, (q_in, q_out) = ev.payload
@@ -276,10 +273,7 @@ class CoupledProblem:
         terms = body.evaluate(state.store, state.z, 1.0, None, tangent=False)
         rhs = np.zeros(body.size)
         rhs[body.u_dofs] = self.dead_load(state.time_s)[body.u_dofs] - terms.residual[body.u_dofs]
-        free_u = np.zeros(body.size, dtype=bool)
-        free_u[body.u_dofs] = True
-        free_u &= ~self._constrained
-        idx = np.flatnonzero(free_u)
+        idx = np.flatnonzero(self._u_mask & ~self._constrained)
         a = np.zeros(body.size)
         if idx.size and np.abs(rhs[idx]).max() > 0.0:
             m = self.mass[idx][:, idx].tocsc()
