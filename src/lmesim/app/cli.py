@@ -103,7 +103,7 @@ def _main(args: argparse.Namespace) -> int:
             sys.stdout.write(f"{path}: ok ({describe(case)})\n")
             return EXIT_OK
         log.debug("running %s into %s", path, args.out)
-        summary = run_case(path, args.out, progress=not args.no_progress, restart=args.restart)
+        summary = run_case(path, args.out, progress=not args.no_progress, restart=args.restart, plot_process=True)
     except INPUT_ERRORS as exc:
         sys.stderr.write(f"lmesim: error: {exc}\n")
         return EXIT_INPUT

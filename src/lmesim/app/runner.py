@@ -23,6 +23,7 @@ import json
 import logging
 import math
 import signal
+import sys
 import threading
 import time
 from collections.abc import Iterator
@@ -45,6 +46,7 @@ from lmesim.io.checkpoint import (
     checkpoint_paths,
     latest_checkpoint,
 )
+from lmesim.io.plot_worker import PlotWorker
 from lmesim.io.results import OutputError, ResumePoint, RunDirectory, check_output_dir
 
 log = logging.getLogger(__name__)
@@ -187,11 +189,13 @@ def prepare(case: Case, build_basis: bool = True) -> Analysis:
 
 
 def execute(analysis: Analysis, out: str | Path, progress: bool = True,
-            resume: Checkpoint | None = None) -> dict[str, Any]:
+            resume: Checkpoint | None = None, plot_worker: PlotWorker | None = None) -> dict[str, Any]:
     """Step a prepared analysis and write the run directory; returns the summary (also on failure).
 
     resume : a checkpoint of ``out`` (:func:`lmesim.io.checkpoint.latest_checkpoint`):
         restore the analysis from it and continue the run in ``out`` instead of replacing it
+    plot_worker : a started :class:`~lmesim.io.plot_worker.PlotWorker` that draws the plots
+        (None: drawn in this process)
     """
     case = analysis.case
     status, message = "completed", ""
@@ -256,7 +260,7 @@ def execute(analysis: Analysis, out: str | Path, progress: bool = True,
                     run.write_frame(frame)
             metrics = analysis.metrics(last)
             if case["output"]["plots"]:
-                _plots(analysis, run, last)
+                _plots(analysis, run, last, plot_worker)
         except KeyboardInterrupt as exc:
             status = "interrupted"
             message = (f"{message + '; ' if message else ''}{str(exc) or 'stopped'} while writing the outputs "
@@ -283,26 +287,40 @@ def execute(analysis: Analysis, out: str | Path, progress: bool = True,
         return run.finish(status, _finite(summary))
 
 
-def _plots(analysis: Analysis, run: RunDirectory, last: Step | None) -> None:
-    """Draw the analysis's plots into the run directory; a plot that fails is logged, not fatal."""
+def _plots(analysis: Analysis, run: RunDirectory, last: Step | None, worker: PlotWorker | None = None) -> None:
+    """Draw the analysis's plots into the run directory (by ``worker`` if given and alive).
+
+    A plot that fails is logged, not fatal.
+    """
     try:
+        jobs = [(request, str(run.plot_path(request.filename).parent))
+                for request in analysis.plots(run.history(), last)]
+        answers = worker.render(jobs) if worker is not None and jobs else None
+        if answers is not None:
+            for filename, error in answers:
+                if error is not None:
+                    log.warning("%s: the plot %s could not be drawn: %s", analysis.case.name, filename, error)
+            return
         from lmesim.io.plots import render
 
-        history = run.history()
-        for request in analysis.plots(history, last):
-            render(request, run.plot_path(request.filename).parent)
+        for request, folder in jobs:
+            render(request, Path(folder))
     except (ValueError, RuntimeError, OSError) as exc:  # a plot must not lose the results
         log.warning("%s: a plot could not be drawn: %s", analysis.case.name, exc)
 
 
 def run_case(path: str | Path, out: str | Path, overrides: dict | None = None,
-             progress: bool = True, restart: bool = False) -> dict[str, Any]:
+             progress: bool = True, restart: bool = False, plot_process: bool = False) -> dict[str, Any]:
     """Validate, prepare and run a case file or a shipped example by name (the API behind ``lmesim run``).
 
     restart : continue the run in ``out`` from its newest checkpoint (``--restart``);
         refused (InputError, nothing changed) for an analysis that cannot restart, a
         directory without a checkpoint, a completed run, or a checkpoint of another
         case or lmesim version
+
+    plot_process : draw the plots in a child process started now, which imports matplotlib
+        while this one computes (:mod:`lmesim.io.plot_worker`): for one-case processes such
+        as ``lmesim run``; ignored where matplotlib is imported already
 
     Raises an InputError (nothing written) on bad input, including an unusable ``out``;
     returns the summary otherwise, whose ``status`` is ``completed``, ``failed`` or
@@ -311,16 +329,24 @@ def run_case(path: str | Path, out: str | Path, overrides: dict | None = None,
     if not isinstance(out, str | Path):
         raise OutputError(f"--out {out!r}: name the run directory with a path")
     check_output_dir(out)
-    case = load_case(resolve(path), overrides)
-    if not restart:
-        return execute(prepare(case), out, progress)
-    if not build_analysis(case).supports_restart:
-        raise InputError(f"{case.src}: the {case.analysis} analysis cannot be restarted from a checkpoint: "
-                         "run it without --restart")
-    _check_restartable(Path(out))
-    analysis = prepare(case)
-    checkpoint = latest_checkpoint(out, analysis.case, analysis.name)  # after prepare: the hash the run wrote
-    return execute(analysis, out, progress, resume=checkpoint)
+    worker = PlotWorker.start() if plot_process and "matplotlib" not in sys.modules else None
+    try:
+        case = load_case(resolve(path), overrides)
+        if not case["output"]["plots"] and worker is not None:
+            worker.close()
+            worker = None
+        if not restart:
+            return execute(prepare(case), out, progress, plot_worker=worker)
+        if not build_analysis(case).supports_restart:
+            raise InputError(f"{case.src}: the {case.analysis} analysis cannot be restarted from a checkpoint: "
+                             "run it without --restart")
+        _check_restartable(Path(out))
+        analysis = prepare(case)
+        checkpoint = latest_checkpoint(out, analysis.case, analysis.name)  # after prepare: the hash the run wrote
+        return execute(analysis, out, progress, resume=checkpoint, plot_worker=worker)
+    finally:
+        if worker is not None:
+            worker.close()
 
 
 def _check_restartable(out: Path) -> None:
