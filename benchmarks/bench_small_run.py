@@ -26,6 +26,12 @@ alternate, ``--repeat`` times each; the table gives the best and the median wall
 the whole process, and both runs' largest probe error against the exact series
 (``lmesim.physics.analytic.slab_step_temperature``) over the steps after t = 0.
 This script never lets ``src/`` import skfem: the worker is this file.
+
+``--variants`` adds two lmesim runs that each undo one of the small-run measures of
+issue 9: ``LMESIM_KERNELS=numba`` (the numba kernels and their start-up instead of the
+numpy twins) and ``run_case`` called from ``python -c`` (plots drawn in process instead
+of by the plot child that imports matplotlib while the run computes). Run the whole
+script under ``taskset -c 0`` for the one-core figures.
 """
 
 from __future__ import annotations
@@ -223,6 +229,8 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--repeat", type=int, default=5, help="runs of each (alternating)")
     p.add_argument("--work", default="/tmp/lmesim_bench_small_run", help="scratch directory (replaced)")
+    p.add_argument("--variants", action="store_true",
+                   help="also lmesim with the numba kernels, and with the plots drawn in process")
     p.add_argument("--skfem-worker", nargs=2, metavar=("PARAMS_JSON", "OUT"), help=argparse.SUPPRESS)
     args = p.parse_args()
     if args.skfem_worker:
@@ -237,14 +245,24 @@ def main() -> None:
         params = _params(tomllib.load(f))
     exe = Path(sys.executable).with_name("lmesim")
     lmesim_cmd = [str(exe)] if exe.is_file() else [sys.executable, "-m", "lmesim.app.cli"]
-    env = dict(os.environ)
-    times: dict[str, list[float]] = {"lmesim": [], "scikit-fem": []}
+    env = {k: v for k, v in os.environ.items() if k != "LMESIM_KERNELS"}
+    in_process = ("import sys, lmesim; s = lmesim.run_case(sys.argv[1], sys.argv[2], progress=False); "
+                  "assert s['status'] == 'completed', s")
+
+    def command(name: str, out: Path) -> tuple[list[str], dict]:
+        if name == "scikit-fem":
+            return [sys.executable, str(HERE), "--skfem-worker", json.dumps(params), str(out)], env
+        if name == "lmesim, plots in process":
+            return [sys.executable, "-c", in_process, str(case_path), str(out)], env
+        cli = lmesim_cmd + ["run", str(case_path), "--out", str(out), "--no-progress"]
+        return cli, (dict(env, LMESIM_KERNELS="numba") if name == "lmesim, numba kernels" else env)
+
+    names = ["lmesim", "scikit-fem"] + (["lmesim, numba kernels", "lmesim, plots in process"] if args.variants else [])
+    times: dict[str, list[float]] = {name: [] for name in names}
     for i in range(args.repeat):
         for name in times:
-            out = work / f"{name}_{i}"
-            cmd = (lmesim_cmd + ["run", str(case_path), "--out", str(out), "--no-progress"] if name == "lmesim" else
-                   [sys.executable, str(HERE), "--skfem-worker", json.dumps(params), str(out)])
-            times[name].append(_timed(cmd, env))
+            cmd, run_env = command(name, work / f"{name}_{i}".replace(", ", "_").replace(" ", "_"))
+            times[name].append(_timed(cmd, run_env))
     load = os.getloadavg()
     print(f"# conduction plate, constant dt = {params['dt_s']:g} s, {int(round(params['end_s'] / params['dt_s']))} "
           f"steps, grid {params['divisions']}; {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
@@ -252,7 +270,7 @@ def main() -> None:
     print("| run | best wall [s] | median wall [s] | runs | max probe error [K] | history rows | outputs |")
     print("|---|---|---|---|---|---|---|")
     for name, ts in times.items():
-        root = work / f"{name}_0"
+        root = work / f"{name}_0".replace(", ", "_").replace(" ", "_")
         err, rows = _probe_error(root / "history.csv", params)
         print(f"| {name} | {min(ts):.3f} | {statistics.median(ts):.3f} | {len(ts)} | {err:.3f} | {rows} | "
               f"{_outputs(root)} |")

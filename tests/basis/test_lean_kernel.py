@@ -1,4 +1,7 @@
-"""The lean (1D/2D/3D-specialised) LME kernel against the reference kernel it replaced.
+"""The lean (1D/2D/3D-specialised) LME kernel and its numpy twin against the reference kernel.
+
+Every comparison runs twice: for ``lmesim.basis.kernels.lme_evaluate`` (numba) and for
+``lmesim.basis.numpy_kernels.lme_evaluate`` (the small-problem path, no numba).
 
 ``lmesim.basis.kernels_reference.lme_evaluate_reference`` is the generic kernel of the
 previous release, unchanged: same neighbour lists in, the values, gradients, statuses
@@ -21,6 +24,7 @@ from lmesim.basis.kernels import (
 )
 from lmesim.basis.kernels_reference import lme_evaluate_reference
 from lmesim.basis.lme import BasisError, LMEBasis
+from lmesim.basis.numpy_kernels import lme_evaluate as lme_evaluate_numpy
 from lmesim.geometry.discretization import Discretization
 from lmesim.geometry.nodesets import grid_nodes
 
@@ -38,12 +42,20 @@ def _jacobian_condition(values, y, offsets):
     return cond
 
 
-def _compare(points, h, gamma, nodes, offsets, indices, lam0, tol=1e-14, max_iter=100):
-    """Run both kernels; assert agreement; return the lean results."""
+KERNELS = {"lean": lme_evaluate, "numpy": lme_evaluate_numpy}
+
+
+@pytest.fixture(params=list(KERNELS))
+def kernel(request):
+    return KERNELS[request.param]
+
+
+def _compare(kernel, points, h, gamma, nodes, offsets, indices, lam0, tol=1e-14, max_iter=100):
+    """Run ``kernel`` and the reference; assert agreement; return ``kernel``'s results."""
     m = points.shape[0]
     g = np.full(m, gamma)
     lam_new, lam_ref = lam0.copy(), lam0.copy()
-    v, gr, st, it = lme_evaluate(points, h, g, nodes, offsets, indices, lam_new, tol, max_iter)
+    v, gr, st, it = kernel(points, h, g, nodes, offsets, indices, lam_new, tol, max_iter)
     v_ref, g_ref, st_ref, it_ref = lme_evaluate_reference(points, h, g, nodes, offsets, indices, lam_ref, tol,
                                                           max_iter)
     assert np.array_equal(st, st_ref)
@@ -90,49 +102,50 @@ def test_fast_exp_matches_numpy():
 @pytest.mark.parametrize("dim", [1, 2, 3])
 @pytest.mark.parametrize("perturbation", [0.0, 0.3])
 @pytest.mark.parametrize("gamma", [0.8, 1.8, 4.0, 9.44])
-def test_same_results_as_reference_kernel(dim, perturbation, gamma):
+def test_same_results_as_reference_kernel(kernel, dim, perturbation, gamma):
     nodes, x, h, required = _material_points(dim, perturbation)
     basis = LMEBasis(nodes, gamma)
     offsets, indices = basis.neighbourhoods(x, h, required)
-    v, gr, st, it, lam = _compare(x, h, gamma, nodes, offsets, indices, np.zeros_like(x))
+    v, gr, st, it, lam = _compare(kernel, x, h, gamma, nodes, offsets, indices, np.zeros_like(x))
     assert np.all(st == STATUS_OK)
     # warm start from a nearby multiplier, as in a time step whose points moved a little
-    _compare(x, h, gamma, nodes, offsets, indices, lam * 0.9 + 0.01)
+    _compare(kernel, x, h, gamma, nodes, offsets, indices, lam * 0.9 + 0.01)
 
 
-def test_failure_statuses_match_reference():
+def test_failure_statuses_match_reference(kernel):
     nodes = grid_nodes([0.0, 0.0], [1.0, 1.0], [4, 4])
     basis = LMEBasis(nodes, 1.8)
     points = np.array([[0.5, 0.5], [1.2, 0.5], [0.3, 0.6], [1.0, 1.0 + 1e-3]])
     h = np.full(4, 0.25)
     off, idx = basis.neighbourhoods(points, h)
-    _, _, st, _, _ = _compare(points, h, 1.8, nodes, off, idx, np.zeros_like(points))
+    _, _, st, _, _ = _compare(kernel, points, h, 1.8, nodes, off, idx, np.zeros_like(points))
     assert st.tolist() == [STATUS_OK, STATUS_NOT_CONVERGED, STATUS_OK, STATUS_NOT_CONVERGED]
     # too few neighbours, and a stop at max_iter
-    _, _, st, _, _ = _compare(points[:1], h[:1], 1.8, nodes, np.array([0, 2]), np.array([5, 6]), np.zeros((1, 2)))
+    _, _, st, _, _ = _compare(kernel, points[:1], h[:1], 1.8, nodes, np.array([0, 2]), np.array([5, 6]),
+                              np.zeros((1, 2)))
     assert st.tolist() == [STATUS_TOO_FEW]
-    _, _, st, _, _ = _compare(points[2:3], h[:1], 1.8, nodes, off[2:4] - off[2], idx[off[2]:off[3]],
+    _, _, st, _, _ = _compare(kernel, points[2:3], h[:1], 1.8, nodes, off[2:4] - off[2], idx[off[2]:off[3]],
                               np.zeros((1, 2)), max_iter=2)
     assert st.tolist() == [STATUS_NOT_CONVERGED]
     # collinear nodes in 2D: J is singular
     line = np.column_stack([np.linspace(0, 1, 6), np.zeros(6)])
-    _, _, st, _, _ = _compare(np.array([[0.5, 0.0]]), np.array([0.2]), 1.8, line, np.array([0, 6]),
+    _, _, st, _, _ = _compare(kernel, np.array([[0.5, 0.0]]), np.array([0.2]), 1.8, line, np.array([0, 6]),
                               np.arange(6), np.zeros((1, 2)))
     assert st.tolist() == [STATUS_SINGULAR]
     # the same in 3D: a point outside, and coplanar nodes
     cube = grid_nodes([0.0] * 3, [1.0] * 3, [3, 3, 3])
     pts3 = np.array([[0.5, 0.5, 0.5], [0.5, 0.5, 1.3]])
     off3, idx3 = LMEBasis(cube, 1.8).neighbourhoods(pts3, np.full(2, 0.3))
-    _, _, st, _, _ = _compare(pts3, np.full(2, 0.3), 1.8, cube, off3, idx3, np.zeros_like(pts3))
+    _, _, st, _, _ = _compare(kernel, pts3, np.full(2, 0.3), 1.8, cube, off3, idx3, np.zeros_like(pts3))
     assert st.tolist() == [STATUS_OK, STATUS_NOT_CONVERGED]
     plane = cube[cube[:, 2] == 0.0]
-    _, _, st, _, _ = _compare(np.array([[0.5, 0.5, 0.0]]), np.array([0.3]), 1.8, plane,
+    _, _, st, _, _ = _compare(kernel, np.array([[0.5, 0.5, 0.0]]), np.array([0.3]), 1.8, plane,
                               np.array([0, len(plane)]), np.arange(len(plane)), np.zeros((1, 3)))
     assert st.tolist() == [STATUS_SINGULAR]
 
 
 @pytest.mark.parametrize("gamma", [8.0, 9.0, 9.5])
-def test_skinny_triangles_at_high_gamma(gamma):
+def test_skinny_triangles_at_high_gamma(kernel, gamma):
     # Perturbed 12:1 cells: Delaunay slivers whose h = sqrt(area) puts the vertices many
     # h away, at the locality of a nearly linear interpolant. lmesim must converge at every
     # material point (the barycentric restart of LMEBasis.evaluate included) and keep the
@@ -143,7 +156,7 @@ def test_skinny_triangles_at_high_gamma(gamma):
     required = disc.simplices[mp.simplex]
     basis = LMEBasis(nodes, gamma)
     offsets, indices = basis.neighbourhoods(mp.x, mp.h, required)
-    _compare(mp.x, mp.h, gamma, nodes, offsets, indices, np.zeros_like(mp.x))
+    _compare(kernel, mp.x, mp.h, gamma, nodes, offsets, indices, np.zeros_like(mp.x))
     sf = basis.evaluate(mp.x, mp.h, required=required)
     n = len(nodes)
     assert np.abs(sf.interpolate(np.ones(n)) - 1.0).max() < 1e-12
@@ -152,7 +165,7 @@ def test_skinny_triangles_at_high_gamma(gamma):
 
 
 @pytest.mark.parametrize("dim", [2, 3])
-def test_points_near_the_hull_converge(dim):
+def test_points_near_the_hull_converge(kernel, dim):
     # Points 1e-6 h inside a face of the hull: the multiplier is large (the far nodes'
     # weights underflow); the Newton iteration must still converge, in both kernels.
     nodes = grid_nodes([0.0] * dim, [1.0] * dim, [6] * dim, 0.0)
@@ -162,7 +175,7 @@ def test_points_near_the_hull_converge(dim):
     h = np.full(40, 1.0 / 6)
     basis = LMEBasis(nodes, 1.8, max_iter=200)
     off, idx = basis.neighbourhoods(points, h)
-    _, _, st, _, _ = _compare(points, h, 1.8, nodes, off, idx, np.zeros_like(points), max_iter=200)
+    _, _, st, _, _ = _compare(kernel, points, h, 1.8, nodes, off, idx, np.zeros_like(points), max_iter=200)
     assert np.all(st == STATUS_OK)
     sf = basis.evaluate(points, h, neighbours=(off, idx))
     assert np.abs(sf.interpolate(nodes) - points).max() < 1e-12

@@ -1,11 +1,18 @@
-"""The cell-list neighbour search against the scipy KD-tree reference: same sets per point."""
+"""The cell-list neighbour search and its numpy twin against the scipy KD-tree reference: same sets per point."""
 
 import numpy as np
 import pytest
 
 from lmesim.basis.cells import build_cells
 from lmesim.basis.lme import LMEBasis
-from lmesim.basis.neighbours import find_neighbours, find_neighbours_kdtree, support_radius
+from lmesim.basis.neighbours import (
+    SMALL_DISTANCES,
+    find_neighbours,
+    find_neighbours_cells,
+    find_neighbours_kdtree,
+    support_radius,
+)
+from lmesim.basis.numpy_kernels import find_neighbours as find_neighbours_numpy
 from lmesim.geometry.discretization import Discretization
 from lmesim.geometry.nodesets import grid_nodes
 
@@ -27,14 +34,15 @@ def _as_sets(offsets: np.ndarray, indices: np.ndarray) -> list[set]:
 
 
 def _assert_same(nodes, points, radius, required=None):
-    off, idx = find_neighbours(nodes, points, radius, required)
     ref_off, ref_idx = find_neighbours_kdtree(nodes, points, radius, required)
-    assert off.dtype == np.int64 and idx.dtype == np.int64
-    assert np.array_equal(off, ref_off)
-    assert _as_sets(off, idx) == _as_sets(ref_off, ref_idx)
-    # no node twice in a row
-    assert all(len(s) == off[q + 1] - off[q] for q, s in enumerate(_as_sets(off, idx)))
-    return off, idx
+    for search in (find_neighbours_cells, find_neighbours_numpy):
+        off, idx = search(nodes, points, radius, required)
+        assert off.dtype == np.int64 and idx.dtype == np.int64
+        assert np.array_equal(off, ref_off)
+        assert _as_sets(off, idx) == _as_sets(ref_off, ref_idx)
+        # no node twice in a row
+        assert all(len(s) == off[q + 1] - off[q] for q, s in enumerate(_as_sets(off, idx)))
+    return find_neighbours_cells(nodes, points, radius, required)
 
 
 @pytest.mark.parametrize("dim", [1, 2, 3])
@@ -87,12 +95,31 @@ def test_cell_count_is_bounded():
     assert sorted(idx.tolist()) == [0, 1, 2, 3]
 
 
-def test_empty_and_isolated():
+@pytest.mark.parametrize("search", [find_neighbours_cells, find_neighbours_numpy])
+def test_empty_and_isolated(search):
     nodes = _node_set(2, "regular")
-    off, idx = find_neighbours(nodes, np.zeros((0, 2)), np.zeros(0))
+    off, idx = search(nodes, np.zeros((0, 2)), np.zeros(0))
     assert off.tolist() == [0] and idx.size == 0
-    off, idx = find_neighbours(nodes, np.array([[5.0, 5.0]]), np.array([0.1]), np.array([[3, -1, 3]]))
+    off, idx = search(nodes, np.array([[5.0, 5.0]]), np.array([0.1]), np.array([[3, -1, 3]]))
     assert off.tolist() == [0, 1] and idx.tolist() == [3]
+
+
+def test_the_search_in_use_is_chosen_by_size(monkeypatch):
+    """``auto``: the numpy twin (node order within rows) below SMALL_DISTANCES, the cell list above."""
+    nodes = _node_set(2, "perturbed")
+    rng = np.random.default_rng(3)
+    points = rng.uniform(0.1, 0.9, (40, 2))
+    radius = np.full(40, 0.2)
+    monkeypatch.delenv("LMESIM_KERNELS", raising=False)
+    small = find_neighbours(nodes, points, radius)
+    assert np.array_equal(small[1], find_neighbours_numpy(nodes, points, radius)[1])
+    monkeypatch.setattr("lmesim.basis.neighbours.SMALL_DISTANCES", 40 * len(nodes))
+    big = find_neighbours(nodes, points, radius)
+    assert np.array_equal(big[1], find_neighbours_cells(nodes, points, radius)[1])
+    assert not np.array_equal(small[1], big[1]) and _as_sets(*small) == _as_sets(*big)
+    monkeypatch.setenv("LMESIM_KERNELS", "numpy")
+    assert np.array_equal(find_neighbours(nodes, points, radius)[1], small[1])
+    assert 40 * len(nodes) < SMALL_DISTANCES
 
 
 def test_basis_uses_cell_search():

@@ -76,7 +76,7 @@ def _reference_apply(offsets, nbr, values, grads, nodes, xp, minv, xi):  # pragm
 
 
 @pytest.mark.parametrize("dim,kind", [(2, "planar"), (2, "axisymmetric"), (3, "planar")])
-def test_parallel_symmetric_correction_matches_the_serial_reference(dim, kind):
+def test_parallel_symmetric_correction_matches_the_serial_reference(dim, kind, kernels):
     from lmesim.assembly.pattern import SparsityPattern
     from lmesim.basis.correction import _solve_consistency, consistency_system, symmetric_gradients
     from lmesim.geometry.nodesets import grid_nodes
@@ -95,8 +95,14 @@ def test_parallel_symmetric_correction_matches_the_serial_reference(dim, kind):
     new_l, new_minv = consistency_system(sf, disc.nodes, mp.x, mp.weight)
     np.testing.assert_array_equal(new_l.indptr, ref_l.indptr)
     np.testing.assert_array_equal(new_l.indices, ref_l.indices)
-    assert np.abs(new_l.data - ref_l.data).max() < 1e-14 * np.abs(ref_l.data).max()
-    np.testing.assert_allclose(new_minv, ref_minv, rtol=1e-13, atol=0)
+    # the numpy twins sum the ~100 terms of an entry in another order than the serial kernel
+    roundoff = 1e-14 if kernels == "numba" else 1e-13
+    assert np.abs(new_l.data - ref_l.data).max() < roundoff * np.abs(ref_l.data).max()
+    if kernels == "numba":
+        np.testing.assert_allclose(new_minv, ref_minv, rtol=1e-13, atol=0)
+    else:  # LAPACK's inverse: round-off relative to each M_p^-1's largest entry, not to each entry
+        peak = np.abs(ref_minv).max(axis=(1, 2), keepdims=True)
+        assert np.all(np.abs(new_minv - ref_minv) <= 1e-13 * peak)
     # the gradients: reference solve and serial application
     defect = integration_defect(sf, sf.grads, mp.weight, plain.boundary, bnd.qweight, bnd.normals[bnd.qfacet],
                                 radius)

@@ -75,6 +75,9 @@ class Analysis:
     arrays : accepted arrays of tables besides ``bc`` (``probe``, ``variant``)
     supports_restart : whether it implements :meth:`checkpoint_state` and :meth:`restore`
         (and declares ``[checkpoint]``); ``--restart`` on any other analysis is refused
+    kernels : the kernel policy while it prepares (:func:`lmesim.core.jit.kernel_policy`):
+        ``auto`` (numpy twins for small problems, no numba start-up) or ``numba`` (for
+        analyses that run the kernels at every Newton iteration, where numba pays)
     """
 
     name: ClassVar[str] = ""
@@ -85,6 +88,7 @@ class Analysis:
     bc_types: ClassVar[dict[str, dict[str, Key]]] = {}
     arrays: ClassVar[dict[str, dict[str, Key]]] = {}
     supports_restart: ClassVar[bool] = False
+    kernels: ClassVar[str] = "auto"
 
     def __init__(self, case: Case):
         self.case = case

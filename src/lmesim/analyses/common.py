@@ -18,6 +18,7 @@ from lmesim.basis.body import BodyBasis, locate
 from lmesim.basis.lme import ShapeFunctions
 from lmesim.core.case import time_value
 from lmesim.core.errors import InputError
+from lmesim.core.jit import kernel_policy
 from lmesim.core.schema import REQUIRED, Key, at_least, in_range, label, non_negative, one_of, positive
 from lmesim.geometry.discretization import Discretization
 from lmesim.geometry.meshfile import read_mesh
@@ -221,6 +222,10 @@ class MeshAnalysis(Analysis):
             raise self.case.error(f"[geometry] {exc}") from None
 
     def prepare(self, build_basis: bool = True) -> None:
+        with kernel_policy(self.kernels):  # fixes the kernels of the basis and the patterns
+            self._prepare(build_basis)
+
+    def _prepare(self, build_basis: bool) -> None:
         case = self.case
         g = case["geometry"]
         nodes, simplices = self._nodes()

@@ -126,6 +126,7 @@ class Thermomechanical(CoupledOutputs):
                           "thermal": THERMAL, "solver": SOLVER, "initial": INITIAL, "checkpoint": CHECKPOINT,
                           "shape": OUTPUT_SHAPE}
     required_sections = ("geometry", "time", "material")
+    kernels: ClassVar[str] = "numba"  # every Newton iteration scatters: numba pays for its start-up
     arrays: ClassVar = {"probe": PROBE}
     material_keys: ClassVar = tuple(MATERIAL)
     bc_types = COUPLED_BCS

@@ -36,6 +36,7 @@ from lmesim.analyses.base import Analysis, Step
 from lmesim.app.examples import resolve
 from lmesim.core.case import Case
 from lmesim.core.errors import InputError, RunInterrupted, SolverError
+from lmesim.core.jit import kernel_choice
 from lmesim.io.case import build_analysis, load_case
 from lmesim.io.checkpoint import (
     Checkpoint,
@@ -328,6 +329,7 @@ def run_case(path: str | Path, out: str | Path, overrides: dict | None = None,
     """
     if not isinstance(out, str | Path):
         raise OutputError(f"--out {out!r}: name the run directory with a path")
+    kernel_choice()  # a bad LMESIM_KERNELS stops the run here, in its own words
     check_output_dir(out)
     worker = PlotWorker.start() if plot_process and "matplotlib" not in sys.modules else None
     try:
@@ -369,6 +371,7 @@ def check_case(path: str | Path, overrides: dict | None = None) -> Case:
     The geometry, the basis at the material points, probes and nodes, and the regions
     are built, so that ``lmesim check`` rejects every input that ``lmesim run`` would.
     """
+    kernel_choice()
     case = load_case(resolve(path), overrides)
     prepare(case)
     return case

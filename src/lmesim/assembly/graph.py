@@ -12,7 +12,8 @@ result is the same CSR structure (sorted rows, node-major dofs ``a * stride + c`
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+
+from lmesim.core.jit import njit, prange
 
 # Rows are handed to the threads in blocks, each with its own marker array of n entries
 # (np.empty, so a block costs no O(n) initialisation beyond the marker fill).

@@ -5,7 +5,10 @@ Degrees of freedom follow a :class:`~lmesim.assembly.dofs.DofMap`: node-major, d
 share a material point; it is built once (:mod:`lmesim.assembly.graph`, numba) and each
 assembly fills its ``data`` array with a row-parallel kernel of
 :mod:`lmesim.assembly.scatter` (each thread owns whole rows: no write races) that finds
-an entry's position in O(1) through a per-block column map. Four forms:
+an entry's position in O(1) through a per-block column map. Below
+:data:`lmesim.core.jit.SMALL_PAIRS` point-node pairs the pattern uses the numpy twins of
+these kernels instead (:mod:`lmesim.assembly.numpy_kernels`: same results to round-off,
+no numba start-up). Four forms:
 
 * scalar x scalar: ``sum_p test_op[a] . coef[p] trial_op[b]`` (anisotropic conduction,
   capacity), and its isotropic case ``sum_p c_p test_op[a] . trial_op[b]``;
@@ -24,10 +27,10 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from lmesim.assembly import graph, numpy_kernels, scatter
 from lmesim.assembly.dofs import DofMap
-from lmesim.assembly.graph import expand_graph, node_adjacency, node_graph
 from lmesim.assembly.reference import assemble_mixed_form, assemble_scalar_form, assemble_vector_form
-from lmesim.assembly.scatter import scatter_isotropic, scatter_mixed, scatter_scalar, scatter_vector
+from lmesim.core.jit import use_numba
 
 __all__ = ["SparsityPattern", "assemble_mixed_form", "assemble_scalar_form", "assemble_vector_form"]
 
@@ -46,6 +49,8 @@ class SparsityPattern:
     indptr, indices : (size+1,), (nnz,) int64 CSR arrays, rows sorted; row ``a * s + r``
         holds the columns ``b * s + c`` of every node ``b`` of node ``a``'s graph row
     node_ptr, node_points, node_entries : the node -> (material point, CSR entry) adjacency
+    compiled : whether the numba kernels build and fill it (else their numpy twins),
+        chosen once by the number of point-node pairs (:func:`lmesim.core.jit.use_numba`)
     """
 
     def __init__(self, sf, ncomp: int | DofMap = 1):
@@ -54,10 +59,13 @@ class SparsityPattern:
         ncomp = self.dofmap.stride
         offsets = np.ascontiguousarray(sf.offsets, dtype=np.int64)
         nbr = np.ascontiguousarray(sf.indices, dtype=np.int64)
-        self.node_ptr, self.node_points, self.node_entries = node_adjacency(offsets, nbr, n)
-        indptr, indices = node_graph(offsets, nbr, self.node_ptr, self.node_points, n)
+        self.compiled = use_numba(nbr.size)
+        build = graph if self.compiled else numpy_kernels
+        self._fill = scatter if self.compiled else numpy_kernels
+        self.node_ptr, self.node_points, self.node_entries = build.node_adjacency(offsets, nbr, n)
+        indptr, indices = build.node_graph(offsets, nbr, self.node_ptr, self.node_points, n)
         if ncomp > 1:
-            indptr, indices = expand_graph(indptr, indices, ncomp)
+            indptr, indices = build.expand_graph(indptr, indices, ncomp)
         self.indptr = indptr
         self.indices = indices
         self.ncomp = ncomp
@@ -85,8 +93,8 @@ class SparsityPattern:
 
     def scalar_data(self, sf, test_op, trial_op, coef, field: str | None = None) -> np.ndarray:
         """Pattern data (nnz,) of :meth:`scalar_form` (add several forms before building the matrix)."""
-        return scatter_scalar(*self._adjacency(sf), _f2(test_op), _f2(trial_op), np.asarray(coef, dtype=float),
-                              self.dofmap.stride, self._offset(field))
+        return self._fill.scatter_scalar(*self._adjacency(sf), _f2(test_op), _f2(trial_op),
+                                         np.asarray(coef, dtype=float), self.dofmap.stride, self._offset(field))
 
     def isotropic_form(self, sf, test_op: np.ndarray, trial_op: np.ndarray, coef: np.ndarray,
                        field: str | None = None) -> sp.csr_matrix:
@@ -99,7 +107,7 @@ class SparsityPattern:
     def isotropic_data(self, sf, test_op, trial_op, coef, field: str | None = None) -> np.ndarray:
         """Pattern data (nnz,) of :meth:`isotropic_form`."""
         coef = np.ascontiguousarray(np.broadcast_to(np.asarray(coef, dtype=float), (sf.n_points,)))
-        return scatter_isotropic(*self._adjacency(sf), _f2(test_op), _f2(trial_op), coef, self.dofmap.stride,
+        return self._fill.scatter_isotropic(*self._adjacency(sf), _f2(test_op), _f2(trial_op), coef, self.dofmap.stride,
                                  self._offset(field))
 
     def vector_form(self, sf, test_grad: np.ndarray, trial_grad: np.ndarray, test_hoop: np.ndarray,
@@ -118,7 +126,7 @@ class SparsityPattern:
         trial_hoop = np.asarray(trial_hoop, dtype=float)
         # planar bodies pass zero hoop operators: skip their terms (exactly zero) in the kernel
         hoop = bool(np.any(test_hoop) or np.any(trial_hoop))
-        return scatter_vector(*self._adjacency(sf), _f2(test_grad), _f2(trial_grad), test_hoop, trial_hoop,
+        return self._fill.scatter_vector(*self._adjacency(sf), _f2(test_grad), _f2(trial_grad), test_hoop, trial_hoop,
                               np.asarray(tangent, dtype=float), hoop, self.dofmap.stride, self._offset(field))
 
     def mixed_form(self, sf, grad: np.ndarray, hoop: np.ndarray, scalar_op: np.ndarray, coef: np.ndarray,
@@ -139,7 +147,7 @@ class SparsityPattern:
         """Pattern data (nnz,) of :meth:`mixed_form`."""
         if self.dofmap.components(scalar_field) != 1:
             raise ValueError(f"mixed_form needs a scalar field, {scalar_field!r} has several components")
-        return scatter_mixed(*self._adjacency(sf), _f2(grad), np.asarray(hoop, dtype=float), _f2(scalar_op),
+        return self._fill.scatter_mixed(*self._adjacency(sf), _f2(grad), np.asarray(hoop, dtype=float), _f2(scalar_op),
                              np.asarray(coef, dtype=float), self.dofmap.stride, self.dofmap.offset(vector_field),
                              self.dofmap.offset(scalar_field))
 

@@ -9,7 +9,8 @@ arguments for the scalar and vector ones (stride = ncomp, offset 0).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from lmesim.core.jit import njit
 
 
 @njit(cache=True, inline="always")

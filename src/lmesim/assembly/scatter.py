@@ -20,7 +20,8 @@ form, ``d^2 (d + h)`` for a vector one (``h = 1`` with hoop terms, else 0).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+
+from lmesim.core.jit import njit, prange
 
 _BLOCKS = 64
 

@@ -9,13 +9,13 @@ import numpy as np
 
 from lmesim.basis.boundary import boundary_shape_functions
 from lmesim.basis.correction import corrected_gradients, symmetric_gradients
-from lmesim.basis.kernels import lme_evaluate
 from lmesim.basis.lme import (
     DEFAULT_NEWTON_TOL,
     DEFAULT_SUPPORT_TOL,
     BasisError,
     LMEBasis,
     ShapeFunctions,
+    lme_kernel,
 )
 from lmesim.geometry.discretization import Discretization
 
@@ -290,8 +290,9 @@ def _evaluate_grown(basis: LMEBasis, points: np.ndarray, h: np.ndarray, required
         hp.flags.writeable = False  # the signature LMEBasis.evaluate compiles (one cached kernel)
         offsets, indices = basis.neighbourhoods(points[pending], hp, required[pending])
         lam = np.zeros((pending.size, d))
-        values, grads, status, _ = lme_evaluate(points[pending], hp, np.full(pending.size, basis.gamma),
-                                                basis.nodes, offsets, indices, lam, basis.newton_tol, max_iter)
+        values, grads, status, _ = lme_kernel(indices.size)(points[pending], hp, np.full(pending.size, basis.gamma),
+                                                            basis.nodes, offsets, indices, lam, basis.newton_tol,
+                                                            max_iter)
         for j in np.flatnonzero(status == 0):
             o0, o1 = offsets[j], offsets[j + 1]
             store(pending[j], indices[o0:o1], values[o0:o1], grads[o0:o1])

@@ -21,7 +21,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+
+from lmesim.core.jit import njit, prange
 
 #: Cell edge as a fraction of the median support radius: finer cells test fewer
 #: candidates (about 50 % of them are neighbours in 2D, 30 % in 3D) at the price of

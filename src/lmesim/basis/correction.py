@@ -25,10 +25,11 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from numba import njit, prange
 
-from lmesim.assembly.graph import node_adjacency
+from lmesim.assembly import graph, numpy_kernels
+from lmesim.basis import correction_numpy
 from lmesim.basis.lme import ShapeFunctions
+from lmesim.core.jit import njit, prange, use_numba
 
 
 def integration_defect(
@@ -250,10 +251,15 @@ def consistency_system(
     nodes = np.ascontiguousarray(nodes, dtype=float)
     points = np.ascontiguousarray(points, dtype=float)
     weight = np.ascontiguousarray(weight, dtype=float)
-    trial, test, minv = _moments(sf.offsets, sf.indices, sf.values, nodes, points, weight)
-    node_ptr, node_points, node_entries = node_adjacency(sf.offsets, sf.indices, n)
-    indptr, indices, data = _assemble_system(sf.offsets, sf.indices, sf.values, weight, trial, test, node_ptr,
-                                             node_points, node_entries, n)
+    if use_numba(sf.indices.size):
+        moments, adjacency, assemble = _moments, graph.node_adjacency, _assemble_system
+    else:  # small: the numpy twins (no numba start-up)
+        moments, adjacency = correction_numpy.moments, numpy_kernels.node_adjacency
+        assemble = correction_numpy.assemble_system
+    trial, test, minv = moments(sf.offsets, sf.indices, sf.values, nodes, points, weight)
+    node_ptr, node_points, node_entries = adjacency(sf.offsets, sf.indices, n)
+    indptr, indices, data = assemble(sf.offsets, sf.indices, sf.values, weight, trial, test, node_ptr,
+                                     node_points, node_entries, n)
     return sp.csr_matrix((data, indices, indptr), shape=(n, n)), minv
 
 
@@ -284,8 +290,8 @@ def symmetric_gradients(
     defect = integration_defect(sf, sf.grads, weight, boundary, boundary_weight, boundary_normal, hoop_radius)
     L, minv = consistency_system(sf, nodes, points, weight)
     xi = _solve_consistency(L, defect, nodes)
-    return _apply_correction(sf.offsets, sf.indices, sf.values, sf.grads, nodes, points, minv,
-                             np.ascontiguousarray(xi))
+    apply = _apply_correction if use_numba(sf.indices.size) else correction_numpy.apply_correction
+    return apply(sf.offsets, sf.indices, sf.values, sf.grads, nodes, points, minv, np.ascontiguousarray(xi))
 
 
 def _solve_consistency(L: sp.csr_matrix, defect: np.ndarray, nodes: np.ndarray) -> np.ndarray:

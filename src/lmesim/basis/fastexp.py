@@ -14,9 +14,8 @@ weight below 1e-307 next to the maximal one (weight 1) changes no sum.
 from __future__ import annotations
 
 import numpy as np
-from llvmlite import ir
-from numba import njit, types
-from numba.extending import intrinsic
+
+from lmesim.core.jit import intrinsic, njit
 
 _LOG2E = 1.4426950408889634
 _LN2_HI = 6.93147180369123816490e-01  # ln 2 rounded to 32 bits: n * _LN2_HI is exact
@@ -28,6 +27,9 @@ EXP_MIN_ARG = -708.0
 @intrinsic
 def _bits_to_float(typingctx, bits):  # pragma: no cover - compiled
     """Reinterpret an int64 as a float64 (the LLVM bitcast numba has no function for)."""
+    from llvmlite import ir
+    from numba import types
+
     sig = types.float64(types.int64)
 
     def codegen(context, builder, signature, args):

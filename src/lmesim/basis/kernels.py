@@ -34,7 +34,6 @@ d > 3); the results agree with it to round-off (``tests/basis/test_lean_kernel.p
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
 
 from lmesim.basis.fastexp import exp_nonpositive
 from lmesim.basis.kernels_reference import (
@@ -44,6 +43,7 @@ from lmesim.basis.kernels_reference import (
     STATUS_TOO_FEW,
 )
 from lmesim.basis.kernels_reference import _one_point as _one_point_generic
+from lmesim.core.jit import njit, prange
 
 __all__ = ["STATUS_NOT_CONVERGED", "STATUS_OK", "STATUS_SINGULAR", "STATUS_TOO_FEW", "lme_evaluate"]
 

@@ -11,7 +11,8 @@ arrays per point, which is what the lean kernels avoid.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+
+from lmesim.core.jit import njit, prange
 
 #: Status codes returned per point (re-exported by :mod:`lmesim.basis.kernels`).
 STATUS_OK = 0

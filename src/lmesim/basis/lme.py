@@ -2,17 +2,19 @@
 
 See :mod:`lmesim.basis.kernels` for the equations (3.16)-(3.21). This module adds
 the neighbour search (:mod:`lmesim.basis.neighbours`), warm starts and the error
-reporting.
+reporting. Below :data:`lmesim.core.jit.SMALL_PAIRS` point-node pairs the numpy twin of
+the kernel runs (:mod:`lmesim.basis.numpy_kernels`, no numba start-up).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.spatial import Delaunay, QhullError, cKDTree
 
+from lmesim.basis import numpy_kernels
 from lmesim.basis.kernels import (
     STATUS_NOT_CONVERGED,
     STATUS_SINGULAR,
@@ -21,11 +23,24 @@ from lmesim.basis.kernels import (
 )
 from lmesim.basis.neighbours import find_neighbours, find_neighbours_kdtree, support_radius
 from lmesim.core.errors import InputError
+from lmesim.core.jit import use_numba
+
+if TYPE_CHECKING:
+    from scipy.spatial import cKDTree
 
 #: Default truncation tolerance of the support radius (formulation notes §1).
 DEFAULT_SUPPORT_TOL = 1e-10
 #: Default dimensionless Newton tolerance on |r| (relative to h).
 DEFAULT_NEWTON_TOL = 1e-14
+
+
+def lme_kernel(pairs: int):
+    """The LME kernel for ``pairs`` point-node pairs: numba's, or below ``SMALL_PAIRS`` its numpy twin.
+
+    Both take ``(points, h, gamma, nodes, offsets, indices, lam, tol, max_iter)`` and
+    return ``(values, grads, status, iterations)`` (:func:`lmesim.basis.kernels.lme_evaluate`).
+    """
+    return lme_evaluate if use_numba(pairs) else numpy_kernels.lme_evaluate
 
 
 class BasisError(InputError):
@@ -139,6 +154,8 @@ class LMEBasis:
     def tree(self) -> cKDTree:
         """scipy KD-tree over the nodes, built on first use (the search itself uses a cell list)."""
         if self._tree is None:
+            from scipy.spatial import cKDTree
+
             self._tree = cKDTree(self.nodes)
         return self._tree
 
@@ -195,7 +212,8 @@ class LMEBasis:
             points, h, required)
         lam = np.zeros((m, d)) if lam0 is None else np.array(lam0, dtype=float, copy=True)
         gamma = np.full(m, self.gamma)
-        values, grads, status, iters = lme_evaluate(
+        kernel = lme_kernel(indices.shape[0])
+        values, grads, status, iters = kernel(
             points, h, gamma, self.nodes, offsets, indices, lam, self.newton_tol, self.max_iter
         )
         if np.any(status) and required is not None and np.shape(required)[1] == d + 1:
@@ -207,7 +225,7 @@ class LMEBasis:
                                             self.gamma)
             sub_off = np.concatenate([[0], np.cumsum(offsets[bad + 1] - offsets[bad])])
             sub_idx = np.concatenate([indices[offsets[q]:offsets[q + 1]] for q in bad])
-            v2, g2, st2, it2 = lme_evaluate(points[bad], h[bad], gamma[bad], self.nodes, sub_off, sub_idx,
+            v2, g2, st2, it2 = kernel(points[bad], h[bad], gamma[bad], self.nodes, sub_off, sub_idx,
                                             guess, self.newton_tol, self.max_iter)
             for j, q in enumerate(bad):
                 if st2[j] == 0:
@@ -261,6 +279,8 @@ def _inside_hull(nbr_nodes: np.ndarray, x: np.ndarray) -> bool:
     """Whether ``x`` lies inside (or on) the convex hull of ``nbr_nodes``."""
     if nbr_nodes.shape[1] == 1:
         return bool(nbr_nodes.min() - 1e-12 <= x[0] <= nbr_nodes.max() + 1e-12)
+    from scipy.spatial import Delaunay, QhullError
+
     try:
         return bool(Delaunay(nbr_nodes).find_simplex(x, tol=1e-12) >= 0)
     except QhullError:

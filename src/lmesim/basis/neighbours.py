@@ -5,17 +5,30 @@ The support radius follows formulation notes §1 (the corrected eq. 3.22): a nod
 ``|x - x_a| < h sqrt(-ln(TOL) / gamma)``, i.e. where ``p_a`` can exceed ``TOL``.
 
 :func:`find_neighbours` is the search in use: a numba cell list
-(:mod:`lmesim.basis.cells`), parallel over points. :func:`find_neighbours_kdtree`, the
-scipy KD-tree search it replaced, is kept as the independent reference of the tests
-(same sets per point) and of ``benchmarks/bench_basis.py``.
+(:func:`find_neighbours_cells`, :mod:`lmesim.basis.cells`), parallel over points, or for
+small problems (fewer than :data:`SMALL_DISTANCES` point-node distances) the numpy
+brute-force twin of :mod:`lmesim.basis.numpy_kernels`, which needs no numba
+(:func:`lmesim.core.jit.use_numba`). :func:`find_neighbours_kdtree`, the scipy KD-tree
+search the cell list replaced, is kept as the independent reference of the tests (same
+sets per point) and of ``benchmarks/bench_basis.py``.
 """
 
 from __future__ import annotations
 
-import numpy as np
-from scipy.spatial import cKDTree
+from typing import TYPE_CHECKING
 
+import numpy as np
+
+from lmesim.basis import numpy_kernels
 from lmesim.basis.cells import CELL_FRACTION, CellGrid, build_cells, cell_neighbours, merge_required, pad3
+from lmesim.core.jit import use_numba
+
+if TYPE_CHECKING:
+    from scipy.spatial import cKDTree
+
+#: Point-node distances (m n) below which the numpy brute-force search runs instead of
+#: the numba cell list (``auto`` kernels): 6e5 of them (the conduction plate) take 0.04 s.
+SMALL_DISTANCES = 2_000_000
 
 
 def support_radius(h: np.ndarray, gamma: np.ndarray | float, tol: float) -> np.ndarray:
@@ -50,8 +63,23 @@ def find_neighbours(
     Returns
     -------
     offsets : (m + 1,) int64; indices : (nnz,) int64 (within a row in cell-scan order,
-        then the required nodes the radius missed)
+        then the required nodes the radius missed; in node order on the numpy path)
     """
+    if not isinstance(nodes, CellGrid):
+        nodes = np.asarray(nodes, dtype=float)
+        m = np.atleast_2d(points).shape[0]
+        if not use_numba(m * nodes.shape[0], SMALL_DISTANCES):
+            return numpy_kernels.find_neighbours(nodes, points, radius, required)
+    return find_neighbours_cells(nodes, points, radius, required)
+
+
+def find_neighbours_cells(
+    nodes: np.ndarray | CellGrid,
+    points: np.ndarray,
+    radius: np.ndarray,
+    required: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`find_neighbours` by the numba cell list, whatever the size (same arguments)."""
     points = np.atleast_2d(np.asarray(points, dtype=float))
     m = points.shape[0]
     radius = np.ascontiguousarray(np.broadcast_to(np.asarray(radius, dtype=float), (m,)))
@@ -87,6 +115,8 @@ def find_neighbours_kdtree(
     -------
     offsets : (m + 1,) int64; indices : (nnz,) int64 (within a row, sorted by distance)
     """
+    from scipy.spatial import cKDTree
+
     if not isinstance(tree, cKDTree):
         tree = cKDTree(np.asarray(tree, dtype=float))
     points = np.atleast_2d(np.asarray(points, dtype=float))

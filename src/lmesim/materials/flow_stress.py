@@ -40,8 +40,9 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
+
+from lmesim.core.jit import njit
 
 POWER_LAW, NORTON_HOFF, JOHNSON_COOK, ZERILLI_ARMSTRONG, LINEAR = 0, 1, 2, 3, 4
 MODEL_KINDS = {"power_law": POWER_LAW, "norton_hoff": NORTON_HOFF, "johnson_cook": JOHNSON_COOK,
@@ -74,7 +75,7 @@ PARAMETERS: dict[str, tuple[tuple[str, str, float | None], ...]] = {
 JC_ONSET = 1e-3
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _powm1(x: float, e: float) -> float:
     """x^e for x >= 0 with 0^e -> 0 (e > 0), a huge value (e < 0), 1 (e = 0)."""
     if x > 0.0:
@@ -86,7 +87,7 @@ def _powm1(x: float, e: float) -> float:
     return 1e300
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def thermal_factors(kind: int, par: np.ndarray, T: float) -> tuple:
     """Temperature factors of the rate-independent part, ``sigma_0 = f1(T) k1(p) + f2(T) k2(p)``.
 
@@ -138,7 +139,7 @@ def thermal_factors(kind: int, par: np.ndarray, T: float) -> tuple:
     return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0  # Norton-Hoff: no rate-independent part
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def hardening_terms(kind: int, par: np.ndarray, p: float) -> tuple:
     """Hardening shapes of the rate-independent part: (K1, k1, k1_p, K2, k2, k2_p) with
     ``K_j = int_0^p k_j dp`` and ``k_j_p = dk_j/dp``."""
@@ -165,7 +166,7 @@ def hardening_terms(kind: int, par: np.ndarray, p: float) -> tuple:
     return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def rate_independent(kind: int, par: np.ndarray, p: float, T: float) -> tuple:
     """Rate-independent part of one model.
 
@@ -178,7 +179,7 @@ def rate_independent(kind: int, par: np.ndarray, p: float, T: float) -> tuple:
             f1_T * k1 + f2_T * k2, f1_TT * K1 + f2_TT * K2)
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def viscous_coefficient(kind: int, par: np.ndarray, p: float, T: float) -> tuple:
     """``psi*_v(q) = K phi(q; e, pdot0)``: (K in Pa, exponent e (-1: the JC log form), pdot0 in 1/s)."""
     if kind == JOHNSON_COOK:
@@ -194,7 +195,7 @@ def viscous_coefficient(kind: int, par: np.ndarray, p: float, T: float) -> tuple
     return 0.0, 1.0, 1.0
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def viscous_shape(q: float, e: float, r0: float) -> tuple:
     """(phi, phi', phi'') in q: ``r0 (x ln x - x + 1)`` for x = q/r0 > 1 (e < 0, JC, floored),
     else ``r0 x^(e+1) / (e+1)``."""
@@ -210,7 +211,7 @@ def viscous_shape(q: float, e: float, r0: float) -> tuple:
     return 0.0, xe, e * _powm1(0.0, e - 1.0) / r0
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def viscous(kind: int, par: np.ndarray, q: float, p: float, T: float) -> tuple:
     """Rate part: (psi, psi', psi'') of the dissipation potential ``psi*_v(q; p, T)``.
 
@@ -224,7 +225,7 @@ def viscous(kind: int, par: np.ndarray, q: float, p: float, T: float) -> tuple:
     return K * a, K * b, K * c
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _smoothstep(T: float, centre: float, width: float) -> tuple:
     """Quintic C2 step from 0 to 1 over [centre - width/2, centre + width/2]: (s, s', s'')."""
     t = (T - (centre - 0.5 * width)) / width
@@ -238,7 +239,7 @@ def _smoothstep(T: float, centre: float, width: float) -> tuple:
     return s, s1, s2
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def domain_weight(k: int, T: float, transitions: np.ndarray, widths: np.ndarray) -> tuple:
     """Weight of temperature domain k at T and its two T-derivatives.
 
@@ -260,7 +261,7 @@ _W, _W1, _W2, _WN, _BETA, _F, _FN, _KV, _EV, _R0 = 0, 1, 2, 3, 4, 5, 11, 13, 14,
 N_FROZEN = 16
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def frozen_terms(kinds: np.ndarray, params: np.ndarray, transitions: np.ndarray, widths: np.ndarray,
                  T: float, T_n: float, p_n: float, vol: tuple = (1.0, 0.0, 0.0, 1.0)) -> np.ndarray:
     """Everything of a (blended) law that stays fixed while ``p`` varies in one update.
@@ -290,7 +291,7 @@ def frozen_terms(kinds: np.ndarray, params: np.ndarray, transitions: np.ndarray,
     return out
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def law_terms(kinds: np.ndarray, params: np.ndarray, frozen: np.ndarray, p: float, q: float) -> tuple:
     """The law at plastic strain p and rate q (1/s), given :func:`frozen_terms`.
 
@@ -334,7 +335,7 @@ def law_terms(kinds: np.ndarray, params: np.ndarray, frozen: np.ndarray, p: floa
     return (W0, W1, W2, W3, W4, W5), (D0, D1, D2), (V0, V1, V2)
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def flow_stress_kernel(kinds: np.ndarray, params: np.ndarray, transitions: np.ndarray, widths: np.ndarray,
                        p: np.ndarray, pdot: np.ndarray, T: np.ndarray) -> np.ndarray:
     """``sigma_y(p, pdot, T)`` (Pa) of the blended law, elementwise over (n,) arrays."""

@@ -38,9 +38,9 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 
+from lmesim.core.jit import njit, prange
 from lmesim.materials.flow_stress import frozen_terms, law_terms
 
 #: Indices into the packed elastic/thermal parameter vector (see Material.pack). HEATING is
@@ -52,7 +52,7 @@ SQ32 = math.sqrt(1.5)
 OK, BAD_JACOBIAN, NOT_CONVERGED, MODULI_VANISH = 0, 1, 2, 3
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def _eig_sym3(a: np.ndarray) -> tuple:
     """Eigen-decomposition of a symmetric 3x3 matrix by cyclic Jacobi rotations.
 
@@ -89,7 +89,7 @@ def _eig_sym3(a: np.ndarray) -> tuple:
     return np.array([m[0, 0], m[1, 1], m[2, 2]]), v
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def _inv3(a: np.ndarray) -> np.ndarray:
     out = np.empty((3, 3))
     out[0, 0] = a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1]
@@ -105,7 +105,7 @@ def _inv3(a: np.ndarray) -> np.ndarray:
     return out / det
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _mm(a: np.ndarray, b: np.ndarray, out: np.ndarray, ta: bool = False) -> np.ndarray:
     """out = a @ b (or a^T @ b) for 3x3 arrays, without a BLAS call."""
     for i in range(3):
@@ -117,7 +117,7 @@ def _mm(a: np.ndarray, b: np.ndarray, out: np.ndarray, ta: bool = False) -> np.n
     return out
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def _plastic_terms(dp, r, s, mu, T, Tn, dt, pn, kinds, params, frozen):
     """Objective derivative f = dE/d(dp) and curvature E_dd at dp, plus the pieces reused later.
 
@@ -132,7 +132,7 @@ def _plastic_terms(dp, r, s, mu, T, Tn, dt, pn, kinds, params, frozen):
     return f, fd, Wp, D, V, q
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, params, trans, widths,
                  P, A4, dPdT, Fp_new, scalars):
     """Update one material point; writes P (3,3), A4 = dP/dF (3,3,3,3), dPdT (3,3), Fp_new (3,3).
@@ -367,16 +367,16 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
     scalars[9] = status
 
 
-@nb.njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True)
 def update_many(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, params, trans, widths,
                 P, A4, dPdT, Fp_new, scalars):
     """:func:`update_point` over m points in parallel; arrays carry a leading (m,) axis."""
-    for i in nb.prange(F.shape[0]):
+    for i in prange(F.shape[0]):
         update_point(F[i], T[i], Fp_n[i], p_n[i], T_n[i], rho_eta_n[i], W_n[i], dt, elastic, kinds, params,
                      trans, widths, P[i], A4[i], dPdT[i], Fp_new[i], scalars[i])
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def update_serial(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, params, trans, widths,
                   P, A4, dPdT, Fp_new, scalars):
     """Serial twin of :func:`update_many` (no thread start-up: for a few points)."""

@@ -1,0 +1,172 @@
+"""numba's ``njit``, ``prange`` and ``intrinsic``, deferred until a kernel is first called.
+
+Importing numba and initialising its CPU target costs about 0.5 s per process, more
+than the whole solve of a small run, which runs on numpy twins of the kernels instead
+(:func:`use_numba`). The kernel modules therefore decorate with this module's
+:func:`njit` and :func:`intrinsic`: decorating only records the function, and numba is
+imported at the first call of any recorded kernel. That call turns every recorded
+function into its numba dispatcher (same options, same cache files) and puts the
+dispatchers, and ``numba.prange`` for this module's placeholder, into the globals of
+every loaded ``lmesim`` module, so that kernels calling kernels compile exactly as with
+numba's own decorators. Once numba is loaded, :func:`njit` returns numba dispatchers
+directly. A recorded kernel held elsewhere (a test's ``from ... import kernel``) keeps
+working: it forwards calls and attributes (``py_func``, ``signatures``) to its dispatcher.
+
+Where both exist, :func:`use_numba` chooses: in ``auto`` mode the numpy twins below a
+size (:data:`SMALL_PAIRS` point-node pairs), numba above. The choice is made where the
+objects that hold kernels are built (a basis evaluation, a sparsity pattern), so it is
+fixed for a run and the same in every process. :func:`kernel_policy` sets the mode for
+a block (an analysis whose kernels run at every Newton iteration prepares under
+``numba``: there numba's start-up is paid back and the twins' 2-5x slower calls are not);
+the environment variable ``LMESIM_KERNELS`` = ``numba`` or ``numpy`` overrides both
+(tests and comparisons).
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
+from typing import Any
+
+from lmesim.core.errors import InputError
+
+#: Point-node pairs (shape-function entries) below which the numpy twins run instead of
+#: numba in ``auto`` mode: there they take less time than numba's start-up (0.5 s).
+SMALL_PAIRS = 60_000
+KERNEL_CHOICES = ("auto", "numba", "numpy")
+
+_recorded: list[_Deferred] = []
+_numba: Any = None
+_policy: ContextVar[str] = ContextVar("lmesim_kernel_policy", default="auto")
+
+
+class _PrangePlaceholder:
+    """Stands for ``numba.prange`` until numba is loaded (a plain ``range`` if called from Python)."""
+
+    def __call__(self, *args: int) -> range:
+        return range(*args)
+
+
+prange: Any = _PrangePlaceholder()
+
+
+class _Deferred:
+    """A function to be handed to a numba decorator at the first call of any deferred kernel."""
+
+    def __init__(self, func: Callable, make: Callable[[Any, Callable], Any]):
+        self.py_func = func
+        self._make = make
+        self._compiled: Any = None
+        functools.update_wrapper(self, func)
+        _recorded.append(self)
+
+    @property
+    def compiled(self) -> Any:
+        """The numba object (dispatcher or intrinsic), numba imported on first use."""
+        if self._compiled is None:
+            load_numba()
+        return self._compiled
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        return self.compiled(*args, **kwargs)
+
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("__"):
+            raise AttributeError(name)
+        return getattr(self.compiled, name)
+
+    def __repr__(self) -> str:
+        state = "loaded" if self._compiled is not None else "not loaded yet"
+        return f"<deferred numba kernel {self.py_func.__module__}.{self.py_func.__qualname__} ({state})>"
+
+
+def njit(*args: Any, **options: Any) -> Any:
+    """``numba.njit`` (with or without options), deferred until numba is loaded."""
+    def decorate(func: Callable) -> Any:
+        if _numba is not None:
+            return _numba.njit(**options)(func)
+        return _Deferred(func, lambda numba, f: numba.njit(**options)(f))
+
+    if len(args) == 1 and callable(args[0]) and not options:
+        return decorate(args[0])
+    if args:
+        raise TypeError("lmesim.core.jit.njit takes options as keywords only (no signatures)")
+    return decorate
+
+
+def intrinsic(func: Callable) -> Any:
+    """``numba.extending.intrinsic``, deferred until numba is loaded."""
+    if _numba is not None:
+        from numba.extending import intrinsic as numba_intrinsic
+
+        return numba_intrinsic(func)
+    return _Deferred(func, lambda numba, f: numba.extending.intrinsic(f))
+
+
+def numba_loaded() -> bool:
+    """Whether the deferred kernels have been handed to numba in this process."""
+    return _numba is not None
+
+
+def load_numba() -> None:
+    """Import numba and turn every recorded function into its numba object (idempotent)."""
+    global _numba, prange
+    if _numba is not None:
+        return
+    import numba
+    import numba.extending  # noqa: F401  (for intrinsic)
+
+    for deferred in _recorded:
+        deferred._compiled = deferred._make(numba, deferred.py_func)
+    swap = {id(d): d._compiled for d in _recorded}
+    placeholder = prange
+    for name, module in list(sys.modules.items()):
+        if module is None or not (name == "lmesim" or name.startswith("lmesim.")):
+            continue
+        namespace = vars(module)
+        for key, value in list(namespace.items()):
+            if value is placeholder:
+                namespace[key] = numba.prange
+            elif isinstance(value, _Deferred):
+                namespace[key] = swap[id(value)]
+    prange = numba.prange
+    _recorded.clear()
+    _numba = numba
+
+
+@contextmanager
+def kernel_policy(choice: str) -> Iterator[None]:
+    """Within the block, :func:`use_numba` follows ``choice`` (auto, numba, numpy) unless LMESIM_KERNELS is set."""
+    if choice not in KERNEL_CHOICES:
+        raise ValueError(f"kernel policy {choice!r} must be one of {', '.join(KERNEL_CHOICES)}")
+    token = _policy.set(choice)
+    try:
+        yield
+    finally:
+        _policy.reset(token)
+
+
+def kernel_choice() -> str:
+    """The mode in force: ``LMESIM_KERNELS`` if set, else the :func:`kernel_policy` (default auto).
+
+    A bad ``LMESIM_KERNELS`` is an InputError naming it.
+    """
+    choice = os.environ.get("LMESIM_KERNELS", "").strip().lower()
+    if not choice:
+        return _policy.get()
+    if choice not in KERNEL_CHOICES:
+        raise InputError(f"environment variable LMESIM_KERNELS = {choice!r} must be one of "
+                         f"{', '.join(KERNEL_CHOICES)}")
+    return choice
+
+
+def use_numba(work: int, small: int = SMALL_PAIRS) -> bool:
+    """Whether a kernel runs numba (else its numpy twin): in auto mode, ``work`` (point-node pairs) >= ``small``."""
+    choice = kernel_choice()
+    if choice != "auto":
+        return choice == "numba"
+    return work >= small
