@@ -103,3 +103,9 @@ def test_lmesim_run_draws_its_plots_in_the_child(tmp_path):
     assert out == ["0", "False"]  # completed, and this process never imported matplotlib
     assert sorted(p.name for p in (tmp_path / "run" / "plots").glob("*.png")) == [
         "temperature_final.png", "temperature_history.png"]
+
+
+def test_no_child_on_one_core(monkeypatch):
+    """On one core the child's import would compete with the run: the parent draws."""
+    monkeypatch.setattr("lmesim.io.plot_worker._cores", lambda: 1)
+    assert PlotWorker.start() is None

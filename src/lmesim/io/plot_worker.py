@@ -50,7 +50,13 @@ class PlotWorker:
 
     @classmethod
     def start(cls) -> PlotWorker | None:
-        """A worker, or None where no child process can be started (then the caller draws)."""
+        """A worker, or None on one core or where no child process can be started (then the caller draws).
+
+        On one core the child's import competes with the run instead of overlapping it:
+        measured 1.43 s against 1.27 s for the conduction plate drawing in process.
+        """
+        if _cores() < 2:
+            return None
         try:
             return cls()
         except OSError as exc:
