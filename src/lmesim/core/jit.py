@@ -27,6 +27,7 @@ from __future__ import annotations
 import functools
 import os
 import sys
+import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from contextvars import ContextVar
@@ -41,6 +42,7 @@ KERNEL_CHOICES = ("auto", "numba", "numpy")
 
 _recorded: list[_Deferred] = []
 _numba: Any = None
+_loading = threading.Lock()  # two threads' first kernel calls: one loads, the other waits
 _policy: ContextVar[str] = ContextVar("lmesim_kernel_policy", default="auto")
 
 
@@ -114,6 +116,11 @@ def numba_loaded() -> bool:
 
 def load_numba() -> None:
     """Import numba and turn every recorded function into its numba object (idempotent)."""
+    with _loading:
+        _load_numba()
+
+
+def _load_numba() -> None:
     global _numba, prange
     if _numba is not None:
         return
