@@ -147,11 +147,19 @@ def test_the_kernel_choice(monkeypatch):
             pass
 
 
-@pytest.mark.parametrize("bad", ["fast", "NaN", "1", "numba,numpy"])
+@pytest.mark.parametrize("bad", ["fast", "NaN", "1", "numba,numpy", "GPU"])
 def test_a_bad_kernels_variable_is_an_input_error(monkeypatch, bad):
     monkeypatch.setenv("LMESIM_KERNELS", bad)
-    with pytest.raises(InputError, match=f"LMESIM_KERNELS = {bad.lower()!r} must be one of auto, numba, numpy"):
+    with pytest.raises(InputError, match=f"LMESIM_KERNELS = {bad!r} must be one of auto, numba, numpy"):
         jit.use_numba(1)
+
+
+@pytest.mark.parametrize("value", ["", "  ", "auto", " AUTO "])
+def test_kernels_auto_or_blank_leaves_the_choice_to_the_policy(monkeypatch, value):
+    monkeypatch.setenv("LMESIM_KERNELS", value)
+    assert not jit.use_numba(1)
+    with jit.kernel_policy("numba"):
+        assert jit.use_numba(1)  # an explicit auto does not take the coupled analysis off numba
 
 
 def test_a_bad_kernels_variable_stops_lmesim_run_with_one_line(tmp_path):

@@ -192,3 +192,21 @@ def test_elastic_run_from_a_gmsh_file_writes_displacement_columns(tmp_path):
     u_end = float(row[header.index("u_x_m:end")])
     # plane strain bar with free lateral faces: u_x = (1 - nu^2) sigma L / E
     np.testing.assert_allclose(u_end, (1 - 0.29**2) * 1e8 * 0.3 / 200e9, rtol=1e-8)
+
+
+def test_a_closed_standard_output_does_not_fail_a_completed_run(tmp_path):
+    """``lmesim run CASE --out DIR | head -c 0``: the run is complete, exit 0, no traceback."""
+    import subprocess
+    import sys
+
+    from tests.plate_case import plate_case
+
+    case = tmp_path / "plate.toml"
+    case.write_text(plate_case("pipe", output="plots = false"))
+    proc = subprocess.Popen([sys.executable, "-m", "lmesim.app.cli", "run", str(case), "--out", str(tmp_path / "run"),
+                             "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # the reader has gone before the run prints its line
+    err = proc.stderr.read().decode()
+    assert proc.wait() == 0, err
+    assert "Traceback" not in err and "BrokenPipe" not in err
+    assert (tmp_path / "run" / "summary.json").is_file()

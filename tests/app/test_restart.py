@@ -159,6 +159,8 @@ def _assert_same_results(out: Path, ref: Path) -> dict:
     assert got.shape == want.shape == (expected["steps"] + 1, 5)
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=0.0)
     assert (out / "history.csv").read_text().splitlines()[0] == (ref / "history.csv").read_text().splitlines()[0]
+    raw = (out / "history.csv").read_bytes()
+    assert raw.count(b"\n") == raw.count(b"\r\n") == expected["steps"] + 2  # one line ending, as without a restart
     assert summary["metrics"].keys() == expected["metrics"].keys()
     for name, value in expected["metrics"].items():
         assert summary["metrics"][name] == pytest.approx(value, rel=1e-12, abs=1e-12), name

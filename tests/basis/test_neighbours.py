@@ -1,4 +1,4 @@
-"""The cell-list neighbour search and its numpy twin against the scipy KD-tree reference: same sets per point."""
+"""The cell-list neighbour search against the scipy KD-tree reference: same sets per point."""
 
 import numpy as np
 import pytest
@@ -6,13 +6,12 @@ import pytest
 from lmesim.basis.cells import build_cells
 from lmesim.basis.lme import LMEBasis
 from lmesim.basis.neighbours import (
-    SMALL_DISTANCES,
+    SMALL_POINTS,
     find_neighbours,
     find_neighbours_cells,
     find_neighbours_kdtree,
     support_radius,
 )
-from lmesim.basis.numpy_kernels import find_neighbours as find_neighbours_numpy
 from lmesim.geometry.discretization import Discretization
 from lmesim.geometry.nodesets import grid_nodes
 
@@ -34,15 +33,14 @@ def _as_sets(offsets: np.ndarray, indices: np.ndarray) -> list[set]:
 
 
 def _assert_same(nodes, points, radius, required=None):
+    off, idx = find_neighbours_cells(nodes, points, radius, required)
     ref_off, ref_idx = find_neighbours_kdtree(nodes, points, radius, required)
-    for search in (find_neighbours_cells, find_neighbours_numpy):
-        off, idx = search(nodes, points, radius, required)
-        assert off.dtype == np.int64 and idx.dtype == np.int64
-        assert np.array_equal(off, ref_off)
-        assert _as_sets(off, idx) == _as_sets(ref_off, ref_idx)
-        # no node twice in a row
-        assert all(len(s) == off[q + 1] - off[q] for q, s in enumerate(_as_sets(off, idx)))
-    return find_neighbours_cells(nodes, points, radius, required)
+    assert off.dtype == np.int64 and idx.dtype == np.int64
+    assert np.array_equal(off, ref_off)
+    assert _as_sets(off, idx) == _as_sets(ref_off, ref_idx)
+    # no node twice in a row
+    assert all(len(s) == off[q + 1] - off[q] for q, s in enumerate(_as_sets(off, idx)))
+    return off, idx
 
 
 @pytest.mark.parametrize("dim", [1, 2, 3])
@@ -95,7 +93,7 @@ def test_cell_count_is_bounded():
     assert sorted(idx.tolist()) == [0, 1, 2, 3]
 
 
-@pytest.mark.parametrize("search", [find_neighbours_cells, find_neighbours_numpy])
+@pytest.mark.parametrize("search", [find_neighbours_cells, find_neighbours_kdtree])
 def test_empty_and_isolated(search):
     nodes = _node_set(2, "regular")
     off, idx = search(nodes, np.zeros((0, 2)), np.zeros(0))
@@ -105,21 +103,21 @@ def test_empty_and_isolated(search):
 
 
 def test_the_search_in_use_is_chosen_by_size(monkeypatch):
-    """``auto``: the numpy twin (node order within rows) below SMALL_DISTANCES, the cell list above."""
+    """``auto``: the KD-tree (rows sorted by distance) below SMALL_POINTS, the cell list above."""
     nodes = _node_set(2, "perturbed")
     rng = np.random.default_rng(3)
     points = rng.uniform(0.1, 0.9, (40, 2))
     radius = np.full(40, 0.2)
     monkeypatch.delenv("LMESIM_KERNELS", raising=False)
     small = find_neighbours(nodes, points, radius)
-    assert np.array_equal(small[1], find_neighbours_numpy(nodes, points, radius)[1])
-    monkeypatch.setattr("lmesim.basis.neighbours.SMALL_DISTANCES", 40 * len(nodes))
+    assert np.array_equal(small[1], find_neighbours_kdtree(nodes, points, radius)[1])
+    monkeypatch.setattr("lmesim.basis.neighbours.SMALL_POINTS", 40)
     big = find_neighbours(nodes, points, radius)
     assert np.array_equal(big[1], find_neighbours_cells(nodes, points, radius)[1])
     assert not np.array_equal(small[1], big[1]) and _as_sets(*small) == _as_sets(*big)
     monkeypatch.setenv("LMESIM_KERNELS", "numpy")
     assert np.array_equal(find_neighbours(nodes, points, radius)[1], small[1])
-    assert 40 * len(nodes) < SMALL_DISTANCES
+    assert 40 < SMALL_POINTS
 
 
 def test_basis_uses_cell_search():
@@ -132,3 +130,17 @@ def test_basis_uses_cell_search():
     ref = find_neighbours_kdtree(basis.tree, mp.x, support_radius(mp.h, 2.5, basis.support_tol),
                                  disc.simplices[mp.simplex])
     assert _as_sets(off, idx) == _as_sets(*ref)
+
+
+def test_merge_required_appends_each_missing_node_once_in_column_order():
+    from lmesim.basis.neighbours import merge_required
+
+    offsets = np.array([0, 2, 2, 5])
+    indices = np.array([4, 1, 7, 3, 9])
+    required = np.array([[1, 6, 6, -1], [5, -1, 2, 5], [9, 8, 3, 0]])
+    new_off, new_idx = merge_required(offsets, indices, required)
+    assert new_off.tolist() == [0, 3, 5, 10]
+    assert new_idx.tolist() == [4, 1, 6, 5, 2, 7, 3, 9, 8, 0]
+    assert new_idx.dtype == np.int64
+    off, idx = merge_required(offsets, indices, np.full((3, 2), -1))
+    assert off.tolist() == offsets.tolist() and idx.tolist() == indices.tolist()

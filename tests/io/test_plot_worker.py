@@ -3,6 +3,7 @@
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -109,3 +110,82 @@ def test_no_child_on_one_core(monkeypatch):
     """On one core the child's import would compete with the run: the parent draws."""
     monkeypatch.setattr("lmesim.io.plot_worker._cores", lambda: 1)
     assert PlotWorker.start() is None
+
+
+def _group_alive(pgid: int) -> bool:
+    import os
+
+    try:
+        os.killpg(pgid, 0)
+        return True
+    except ProcessLookupError:
+        return False
+
+
+KILLED_WHILE_DRAWING = """
+import sys
+import numpy as np
+from lmesim.core.outputs import PlotRequest
+from lmesim.io.plot_worker import PlotWorker
+
+x, y = np.meshgrid(np.linspace(0, 1, 700), np.linspace(0, 1, 700))
+nodes = np.column_stack([x.ravel(), y.ravel()])
+i = (np.arange(699)[None, :] + 700 * np.arange(699)[:, None]).ravel()
+tri = np.vstack([np.column_stack([i, i + 1, i + 700]), np.column_stack([i + 1, i + 401, i + 700])])
+big = PlotRequest("big.png", "field", {"nodes": nodes, "simplices": tri, "values": nodes[:, 0], "label": "T",
+                                       "title": "big"})
+w = PlotWorker.start()
+print(w._proc.pid, flush=True)
+w.render([(big, sys.argv[1]), (big.__class__("big2.png", "field", big.args), sys.argv[1])])
+"""
+
+
+def test_a_parent_killed_while_the_child_draws_leaves_no_drawing_process_and_no_plot(tmp_path):
+    import signal
+
+    parent = subprocess.Popen([sys.executable, "-c", KILLED_WHILE_DRAWING, str(tmp_path)], stdout=subprocess.PIPE,
+                              text=True)
+    child = int(parent.stdout.readline())
+    time.sleep(2.0)  # past the child's matplotlib import, inside drawing 2 x 976,000 triangles (5 s in all)
+    parent.send_signal(signal.SIGKILL)
+    parent.wait()
+    for _ in range(50):
+        if not _group_alive(child):
+            break
+        time.sleep(0.1)
+    assert not _group_alive(child), "the plot child or a drawing process outlived its parent"
+    assert not list(tmp_path.glob("*.png"))  # killed before the rename: no plot, at most a .partial
+
+
+def test_a_plot_that_cannot_be_drawn_is_named_in_the_summary(tmp_path):
+    import json
+    import os
+
+    case = tmp_path / "plate.toml"
+    case.write_text(plate_case("badmpl", probe_x=0.15))
+    env = dict(os.environ, MPLBACKEND="no-such-backend")
+    res = subprocess.run([sys.executable, "-m", "lmesim.app.cli", "run", str(case), "--out", str(tmp_path / "run"),
+                          "--no-progress"], capture_output=True, text=True, env=env)
+    assert res.returncode == 0, res.stderr
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["status"] == "completed"
+    assert sorted(w.split(" not drawn")[0] for w in summary["warnings"]) == [
+        "plot temperature_final.png", "plot temperature_history.png"]
+    assert "Traceback" not in res.stderr
+
+
+def test_the_child_ignores_modules_in_the_working_directory(tmp_path):
+    (tmp_path / "json.py").write_text("raise ImportError('a json.py of the working directory')\n")
+    (tmp_path / "pickle.py").write_text("raise ImportError('a pickle.py of the working directory')\n")
+    out = tmp_path / "out"
+    out.mkdir()
+    code = ("import sys; sys.path.remove('') if '' in sys.path else None; "
+            "from lmesim.io.plot_worker import PlotWorker; "
+            "from tests.io.test_plot_worker import _requests; "
+            f"print(PlotWorker.start().render([(r, {str(out)!r}) for r in _requests()]))")
+    import os
+
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2]))  # no empty entry: that is the cwd
+    res = subprocess.run([sys.executable, "-P", "-c", code], capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "[('history.png', None), ('field.png', None)]"

@@ -77,7 +77,9 @@ class Analysis:
         (and declares ``[checkpoint]``); ``--restart`` on any other analysis is refused
     kernels : the kernel policy while it prepares (:func:`lmesim.core.jit.kernel_policy`):
         ``auto`` (numpy twins for small problems, no numba start-up) or ``numba`` (for
-        analyses that run the kernels at every Newton iteration, where numba pays)
+        analyses that run the kernels at every Newton iteration, where numba pays). It
+        covers what :meth:`prepare` builds; objects built later (the linear problems
+        assemble on first use) follow ``auto``
     """
 
     name: ClassVar[str] = ""

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import signal
 import sys
 import threading
@@ -117,9 +118,20 @@ def _main(args: argparse.Namespace) -> int:
         sys.stderr.write(f"lmesim: {summary['case']} failed: {summary.get('message', '')}\n")
         return EXIT_FAILED
     metrics = ", ".join(f"{k} = {v:.6g}" for k, v in summary.get("metrics", {}).items() if v is not None)
-    sys.stdout.write(f"{summary['case']}: completed in {summary['wall_time_s']:.2f} s, "
-                     f"{summary['steps']} steps -> {args.out}\n  {metrics}\n")
+    _write_out(f"{summary['case']}: completed in {summary['wall_time_s']:.2f} s, "
+               f"{summary['steps']} steps -> {args.out}\n  {metrics}\n")
     return EXIT_OK
+
+
+def _write_out(text: str) -> None:
+    """Standard output that may be closed early (``lmesim run ... | head``): the run stands, the text is lost."""
+    try:
+        sys.stdout.write(text)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # so that the interpreter's own flush at exit stays quiet
+        os.close(devnull)
 
 
 if __name__ == "__main__":  # pragma: no cover

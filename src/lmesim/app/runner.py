@@ -291,23 +291,33 @@ def execute(analysis: Analysis, out: str | Path, progress: bool = True,
 def _plots(analysis: Analysis, run: RunDirectory, last: Step | None, worker: PlotWorker | None = None) -> None:
     """Draw the analysis's plots into the run directory (by ``worker`` if given and alive).
 
-    A plot that fails is logged, not fatal.
+    A plot that cannot be drawn is logged and named in the summary's warnings, not fatal:
+    the results are what matters; every other plot is still drawn.
     """
     try:
         jobs = [(request, str(run.plot_path(request.filename).parent))
                 for request in analysis.plots(run.history(), last)]
-        answers = worker.render(jobs) if worker is not None and jobs else None
-        if answers is not None:
-            for filename, error in answers:
-                if error is not None:
-                    log.warning("%s: the plot %s could not be drawn: %s", analysis.case.name, filename, error)
-            return
-        from lmesim.io.plots import render
+    except (ValueError, RuntimeError, OSError) as exc:
+        _plot_failed(analysis, "the plots", exc)
+        return
+    answers = worker.render(jobs) if worker is not None and jobs else None
+    if answers is not None:
+        for filename, error in answers:
+            if error is not None:
+                _plot_failed(analysis, filename, error)
+        return
+    for request, folder in jobs:
+        try:
+            from lmesim.io.plots import render
 
-        for request, folder in jobs:
             render(request, Path(folder))
-    except (ValueError, RuntimeError, OSError) as exc:  # a plot must not lose the results
-        log.warning("%s: a plot could not be drawn: %s", analysis.case.name, exc)
+        except (ImportError, ValueError, RuntimeError, OSError) as exc:  # a plot must not lose the results
+            _plot_failed(analysis, request.filename, f"{type(exc).__name__}: {exc}")
+
+
+def _plot_failed(analysis: Analysis, what: str, error: object) -> None:
+    log.warning("%s: %s could not be drawn: %s", analysis.case.name, what, error)
+    analysis.warnings.append(f"plot {what} not drawn: {error}")
 
 
 def run_case(path: str | Path, out: str | Path, overrides: dict | None = None,

@@ -6,11 +6,11 @@ The support radius follows formulation notes §1 (the corrected eq. 3.22): a nod
 
 :func:`find_neighbours` is the search in use: a numba cell list
 (:func:`find_neighbours_cells`, :mod:`lmesim.basis.cells`), parallel over points, or for
-small problems (fewer than :data:`SMALL_DISTANCES` point-node distances) the numpy
-brute-force twin of :mod:`lmesim.basis.numpy_kernels`, which needs no numba
-(:func:`lmesim.core.jit.use_numba`). :func:`find_neighbours_kdtree`, the scipy KD-tree
-search the cell list replaced, is kept as the independent reference of the tests (same
-sets per point) and of ``benchmarks/bench_basis.py``.
+fewer than :data:`SMALL_POINTS` points the scipy KD-tree search
+(:func:`find_neighbours_kdtree`), which needs no numba (:func:`lmesim.core.jit.use_numba`;
+scipy.spatial is loaded anyway to triangulate generated node sets). The KD-tree search,
+which the cell list replaced, is also the independent reference of the tests (same sets
+per point) and of ``benchmarks/bench_basis.py``.
 """
 
 from __future__ import annotations
@@ -19,16 +19,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from lmesim.basis import numpy_kernels
-from lmesim.basis.cells import CELL_FRACTION, CellGrid, build_cells, cell_neighbours, merge_required, pad3
+from lmesim.basis.cells import CELL_FRACTION, CellGrid, build_cells, cell_neighbours, pad3
 from lmesim.core.jit import use_numba
 
 if TYPE_CHECKING:
     from scipy.spatial import cKDTree
 
-#: Point-node distances (m n) below which the numpy brute-force search runs instead of
-#: the numba cell list (``auto`` kernels): 6e5 of them (the conduction plate) take 0.04 s.
-SMALL_DISTANCES = 2_000_000
+#: Points below which the KD-tree search runs instead of the numba cell list (``auto``
+#: kernels): about SMALL_PAIRS / 20, the size below which the basis skips numba.
+SMALL_POINTS = 7_500
 
 
 def support_radius(h: np.ndarray, gamma: np.ndarray | float, tol: float) -> np.ndarray:
@@ -63,13 +62,10 @@ def find_neighbours(
     Returns
     -------
     offsets : (m + 1,) int64; indices : (nnz,) int64 (within a row in cell-scan order,
-        then the required nodes the radius missed; in node order on the numpy path)
+        then the required nodes the radius missed; sorted by distance on the KD-tree path)
     """
-    if not isinstance(nodes, CellGrid):
-        nodes = np.asarray(nodes, dtype=float)
-        m = np.atleast_2d(points).shape[0]
-        if not use_numba(m * nodes.shape[0], SMALL_DISTANCES):
-            return numpy_kernels.find_neighbours(nodes, points, radius, required)
+    if not isinstance(nodes, CellGrid) and not use_numba(np.atleast_2d(points).shape[0], SMALL_POINTS):
+        return find_neighbours_kdtree(np.asarray(nodes, dtype=float), points, radius, required)
     return find_neighbours_cells(nodes, points, radius, required)
 
 
@@ -147,5 +143,27 @@ def find_neighbours_kdtree(
     offsets = np.zeros(m + 1, dtype=np.int64)
     np.cumsum(counts, out=offsets[1:])
     if required is not None:
-        offsets, indices = merge_required(offsets, indices, np.asarray(required, dtype=np.int64))
+        offsets, indices = merge_required(offsets, indices, np.asarray(required, dtype=np.int64).reshape(m, -1))
     return offsets, indices
+
+
+def merge_required(offsets: np.ndarray, indices: np.ndarray, required: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Append to each row the ``required`` nodes it lacks (each once, in column order; -1 = none).
+
+    offsets : (m + 1,), indices : (nnz,), required : (m, r) int64. Returns the new
+    ``(offsets, indices)``; the cell list does the same inside its scan.
+    """
+    m = offsets.shape[0] - 1
+    rows = np.repeat(np.arange(m), np.diff(offsets))
+    q, j = np.nonzero(required >= 0)  # row by row, then column by column
+    v = required[q, j]
+    span = int(max(indices.max(initial=-1), v.max(initial=-1))) + 1
+    keys = q * span + v
+    keep = np.zeros(keys.size, dtype=bool)
+    keep[np.unique(keys, return_index=True)[1]] = True  # a repeated required node: its first place
+    keep &= ~np.isin(keys, rows * span + indices)
+    all_rows = np.concatenate([rows, q[keep]])
+    order = np.argsort(all_rows, kind="stable")  # a row's own nodes, then its additions
+    new_offsets = np.zeros(m + 1, dtype=np.int64)
+    np.cumsum(np.bincount(all_rows, minlength=m), out=new_offsets[1:])
+    return new_offsets, np.concatenate([indices, v[keep]]).astype(np.int64)[order]

@@ -1,20 +1,17 @@
-"""numpy twins of the basis kernels, for small problems: the LME shape functions and the neighbour search.
+"""numpy twin of the LME kernel, for small problems.
 
 A small run (a few thousand material points) spends more time importing numba and
 initialising it (about 0.5 s, :mod:`lmesim.core.jit`) than in all of its kernels. These
-functions compute the same results with vectorised numpy, all points at once:
+functions compute the same results with vectorised numpy, all points at once.
+:func:`lme_evaluate` runs the same Newton iteration with the Polyak regularisation as
+:mod:`lmesim.basis.kernels` (eqs 3.19-3.21; same stopping rule, iteration count, pivot
+tests and failure statuses) on every point still iterating, with the neighbourhoods
+padded to the longest one. (The small-problem neighbour search is scipy's KD-tree:
+:func:`lmesim.basis.neighbours.find_neighbours_kdtree`.)
 
-* :func:`lme_evaluate`: the same Newton iteration with the Polyak regularisation as
-  :mod:`lmesim.basis.kernels` (eqs 3.19-3.21; same stopping rule, iteration count,
-  pivot tests and failure statuses), on every point still iterating, with the
-  neighbourhoods padded to the longest one;
-* :func:`find_neighbours`: the nodes within the support radius of each point by
-  brute-force distances (in blocks of points), plus the required host-simplex
-  vertices; within a row the nodes are in index order (the cell list's rows are in
-  scan order: same sets).
-
-The results agree with the numba kernels to round-off (numpy's ``exp`` and summation
-order against numba's; ``tests/basis/test_numpy_kernels.py``). Lengths in metres.
+The results agree with the numba kernel to round-off (numpy's ``exp`` and summation
+order against numba's; ``tests/basis/test_lean_kernel.py`` compares both with the
+reference kernel). Lengths in metres.
 """
 
 from __future__ import annotations
@@ -25,8 +22,6 @@ from lmesim.basis.kernels_reference import STATUS_NOT_CONVERGED, STATUS_OK, STAT
 
 #: Smallest Cholesky pivot accepted (as in the numba kernels).
 _PIVOT_MIN = 1e-300
-#: Point-node distances computed at once by :func:`find_neighbours` (memory: 8 bytes each).
-_BLOCK = 1 << 21
 
 
 def _cholesky(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -140,49 +135,3 @@ def lme_evaluate(points: np.ndarray, h: np.ndarray, gamma: np.ndarray, nodes: np
         status[active[~finite]] = STATUS_NOT_CONVERGED
         active = active[finite]
     return values, grads, status, iterations
-
-
-def find_neighbours(nodes: np.ndarray, points: np.ndarray, radius: np.ndarray,
-                    required: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Nodes within ``radius`` of each point plus the required nodes, as CSR ``(offsets, indices)``.
-
-    The numpy twin of :func:`lmesim.basis.neighbours.find_neighbours` (same sets; within
-    a row in node index order). Cost and memory grow like m n: for small problems.
-
-    Parameters
-    ----------
-    nodes : (n, d) node positions, metres
-    points : (m, d) evaluation points, metres
-    radius : (m,) support radii, metres
-    required : (m, r) int node indices always included (-1 = none)
-
-    Returns
-    -------
-    offsets : (m + 1,) int64; indices : (nnz,) int64
-    """
-    nodes = np.asarray(nodes, dtype=float)
-    points = np.atleast_2d(np.asarray(points, dtype=float))
-    m, n = points.shape[0], nodes.shape[0]
-    radius = np.broadcast_to(np.asarray(radius, dtype=float), (m,))
-    rows: list[np.ndarray] = []
-    cols: list[np.ndarray] = []
-    block = max(1, _BLOCK // max(n, 1))
-    for q0 in range(0, m, block):
-        q1 = min(m, q0 + block)
-        dist2 = np.zeros((q1 - q0, n))
-        for i in range(points.shape[1]):  # the cell list's order of the sum: x, then y, then z
-            diff = points[q0:q1, i, None] - nodes[None, :, i]
-            dist2 += diff * diff
-        inside = dist2 < (radius[q0:q1] ** 2)[:, None]
-        if required is not None:
-            req = np.asarray(required, dtype=np.int64).reshape(m, -1)[q0:q1]
-            q, j = np.nonzero(req >= 0)
-            inside[q, req[q, j]] = True
-        q, a = np.nonzero(inside)
-        rows.append(q + q0)
-        cols.append(a)
-    row_of = np.concatenate(rows) if rows else np.zeros(0, dtype=np.int64)
-    offsets = np.zeros(m + 1, dtype=np.int64)
-    np.cumsum(np.bincount(row_of, minlength=m), out=offsets[1:])
-    indices = np.concatenate(cols).astype(np.int64) if cols else np.zeros(0, dtype=np.int64)
-    return offsets, indices

@@ -19,7 +19,7 @@ fixed for a run and the same in every process. :func:`kernel_policy` sets the mo
 a block (an analysis whose kernels run at every Newton iteration prepares under
 ``numba``: there numba's start-up is paid back and the twins' 2-5x slower calls are not);
 the environment variable ``LMESIM_KERNELS`` = ``numba`` or ``numpy`` overrides both
-(tests and comparisons).
+(tests and comparisons); ``auto`` there is the same as unset.
 """
 
 from __future__ import annotations
@@ -36,8 +36,10 @@ from typing import Any
 from lmesim.core.errors import InputError
 
 #: Point-node pairs (shape-function entries) below which the numpy twins run instead of
-#: numba in ``auto`` mode: there they take less time than numba's start-up (0.5 s).
-SMALL_PAIRS = 60_000
+#: numba in ``auto`` mode. Whole linear runs are faster with the twins up to 2.5e5 pairs
+#: and slower from about 5e5 (numba's start-up is 0.5 s; measured by the review of issue
+#: 9); in a process where numba is loaded already the twins cost 0.1-0.3 s more at 1.5e5.
+SMALL_PAIRS = 150_000
 KERNEL_CHOICES = ("auto", "numba", "numpy")
 
 _recorded: list[_Deferred] = []
@@ -162,13 +164,12 @@ def kernel_choice() -> str:
 
     A bad ``LMESIM_KERNELS`` is an InputError naming it.
     """
-    choice = os.environ.get("LMESIM_KERNELS", "").strip().lower()
-    if not choice:
-        return _policy.get()
-    if choice not in KERNEL_CHOICES:
-        raise InputError(f"environment variable LMESIM_KERNELS = {choice!r} must be one of "
+    raw = os.environ.get("LMESIM_KERNELS", "")
+    choice = raw.strip().lower()
+    if choice not in KERNEL_CHOICES + ("",):
+        raise InputError(f"environment variable LMESIM_KERNELS = {raw!r} must be one of "
                          f"{', '.join(KERNEL_CHOICES)}")
-    return choice
+    return _policy.get() if choice in ("", "auto") else choice  # auto: as unset, the policy decides
 
 
 def use_numba(work: int, small: int = SMALL_PAIRS) -> bool:

@@ -7,15 +7,21 @@ on another core while the parent reads the case, builds the basis and steps. At 
 end the parent hands it the :class:`~lmesim.core.outputs.PlotRequest` list (pickled on
 its stdin); the child draws them, several at once on Linux (one forked process per
 core, forked after the import), and answers one JSON line per plot on its stdout. The
-parent waits for the answers before it writes ``summary.json``, so a run directory
-still holds every plot when it says it is complete.
+parent waits for the answers before it writes ``summary.json``, so a finished run
+directory holds every plot that could be drawn (the others are named in its warnings).
 
 The child runs in its own session: Ctrl-C at the terminal stops the parent's steps
 (which then asks for its plots) but never the child. A child that cannot start, dies
 or answers nothing leaves the plots to the caller (:meth:`PlotWorker.render` returns
-None), which draws them itself. A parent that dies closes the child's stdin, and the
-child exits. Worth it only where matplotlib is not imported yet: the runner starts a
-worker for ``lmesim run`` (one case per process), not for API calls in a session.
+None), which draws them itself; a plot that fails in the child is reported, and the
+runner names it in ``summary.json``'s warnings. The child never outlives its parent: it
+exits at the end of its stdin, which closes when the parent dies, and on Linux the
+kernel kills it (and its drawing processes) when the parent dies while it draws
+(``PR_SET_PDEATHSIG``); a parent that stops waiting kills the child's whole process
+group. Each PNG is drawn into ``NAME.partial`` and renamed when whole. The child starts
+with ``python -P``: the working directory is not on its path. Worth it only where
+matplotlib is not imported yet: the runner starts a worker for ``lmesim run`` (one case
+per process) on two cores or more, not for API calls in a session.
 """
 
 from __future__ import annotations
@@ -45,7 +51,8 @@ class PlotWorker:
         env = dict(os.environ)
         env["PYTHONPATH"] = os.pathsep.join(p for p in (package_root, env.get("PYTHONPATH", "")) if p)
         self._proc: subprocess.Popen | None = subprocess.Popen(
-            [sys.executable, "-m", "lmesim.io.plot_worker"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+            [sys.executable, "-P", "-m", "lmesim.io.plot_worker", str(os.getpid())],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE,
             stderr=subprocess.PIPE, env=env, start_new_session=True)
 
     @classmethod
@@ -69,14 +76,19 @@ class PlotWorker:
         Blocks until the child has answered for every job (or died). The worker is
         closed afterwards.
         """
-        proc, self._proc = self._proc, None
-        if proc is None:
+        if self._proc is None:
             return None
         try:
-            out, err = proc.communicate(pickle.dumps(jobs, protocol=pickle.HIGHEST_PROTOCOL))
-        except BaseException:  # a second Ctrl-C while waiting: no orphan left drawing
-            proc.kill()
-            proc.wait()
+            data = pickle.dumps(jobs, protocol=pickle.HIGHEST_PROTOCOL)
+        except (pickle.PicklingError, TypeError, AttributeError) as exc:
+            log.debug("plot worker not used: the plots cannot be sent (%s)", exc)
+            self.close()
+            return None
+        proc, self._proc = self._proc, None
+        try:
+            out, err = proc.communicate(data)
+        except BaseException:  # a second Ctrl-C while waiting: no drawing process left behind
+            _kill_group(proc)
             raise
         answers: dict[str, str | None] = {}
         for line in out.decode(errors="replace").splitlines():
@@ -92,21 +104,41 @@ class PlotWorker:
         return [(request.filename, answers.get(request.filename, "no answer")) for request, _ in jobs]
 
     def close(self) -> None:
-        """Stop an unused child (it exits at the end of its stdin)."""
+        """Stop an unused child at once (it has nothing to finish)."""
         proc, self._proc = self._proc, None
         if proc is not None:
-            try:
-                proc.stdin.close()
-                proc.wait(timeout=5)
-            except (OSError, subprocess.TimeoutExpired):
-                proc.kill()
-                proc.wait()
-            for stream in (proc.stdout, proc.stderr):
-                stream.close()
+            _kill_group(proc)
 
     def __del__(self) -> None:
         if getattr(self, "_proc", None) is not None:
-            self._proc.kill()
+            _kill_group(self._proc)
+
+
+def _kill_group(proc: subprocess.Popen) -> None:
+    """Kill the child and the drawing processes it forked (its session's group), reap it, close its pipes."""
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)  # start_new_session: the group id is the child's pid
+    except (ProcessLookupError, PermissionError, AttributeError):
+        proc.kill()
+    proc.wait()
+    for stream in (proc.stdin, proc.stdout, proc.stderr):
+        try:
+            stream.close()
+        except (OSError, ValueError):
+            pass
+
+
+def _die_with_parent() -> None:
+    """On Linux, ask the kernel to kill this process when its parent dies (a no-op elsewhere)."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
 
 
 def _draw(job: Job) -> dict[str, str | None]:
@@ -137,6 +169,7 @@ def draw_all(jobs: list[Job]) -> list[dict[str, str | None]]:
         read_end, write_end = os.pipe()
         pid = os.fork()
         if pid == 0:  # pragma: no cover - runs in the forked child
+            _die_with_parent()
             os.close(read_end)
             try:
                 answers = [(i, _draw(job)) for i, job in enumerate(jobs) if i % groups == g]
@@ -161,6 +194,9 @@ def draw_all(jobs: list[Job]) -> list[dict[str, str | None]]:
 def main() -> None:
     """The child: import matplotlib, read the pickled jobs from stdin, draw, answer on stdout."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when the run stops
+    _die_with_parent()
+    if len(sys.argv) > 1 and os.getppid() != int(sys.argv[1]):  # the parent died before that took effect
+        return
     import lmesim.io.plots  # noqa: F401  (the import this process exists to do early)
 
     data = sys.stdin.buffer.read()

@@ -7,6 +7,7 @@ module is imported only when plots are written. Text that comes from a case file
 
 from __future__ import annotations
 
+import os
 import textwrap
 from pathlib import Path
 from typing import Any
@@ -30,10 +31,16 @@ def _subplots(figsize: tuple[float, float] = (7.0, 4.2)) -> tuple[Figure, Any]:
 
 
 def render(request: PlotRequest, folder: Path) -> Path:
-    """Draw one :class:`PlotRequest` into ``folder``; returns the PNG's path."""
+    """Draw one :class:`PlotRequest` into ``folder``; returns the PNG's path.
+
+    The PNG is drawn into ``NAME.partial`` and renamed when whole: a process killed while
+    drawing leaves no truncated plot (the run directory removes the ``.partial`` on reuse).
+    """
     path = Path(folder) / request.filename
+    partial = path.with_name(path.name + ".partial")
     {"history": plot_history, "field": plot_field, "profile": plot_profile,
-     "curves": plot_curves}[request.kind](path, **request.args)
+     "curves": plot_curves}[request.kind](partial, **request.args)
+    os.replace(partial, path)
     return path
 
 
@@ -51,7 +58,7 @@ def plot_history(path: Path, columns: list[str], history: np.ndarray, ylabel: st
     ax.grid(alpha=0.3)
     if len(columns) > 1:
         ax.legend(fontsize=8)
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=120, format="png")
 
 
 def _outline(simplices: np.ndarray) -> np.ndarray:
@@ -102,7 +109,7 @@ def plot_field(path: Path, nodes: np.ndarray, simplices: np.ndarray, values: np.
     ax.set_xlabel(axis_names[0])
     ax.set_ylabel(axis_names[1])
     ax.set_title(textwrap.fill(_literal(title), 32 if tall else 70), fontsize=9)
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=120, format="png")
 
 
 def plot_profile(path: Path, x: np.ndarray, values: np.ndarray, label: str, title: str) -> None:
@@ -114,7 +121,7 @@ def plot_profile(path: Path, x: np.ndarray, values: np.ndarray, label: str, titl
     ax.set_ylabel(label)
     ax.set_title(_literal(title))
     ax.grid(alpha=0.3)
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=120, format="png")
 
 
 def plot_curves(path: Path, curves: list[tuple[str, np.ndarray, np.ndarray]],
@@ -131,4 +138,4 @@ def plot_curves(path: Path, curves: list[tuple[str, np.ndarray, np.ndarray]],
     ax.set_title(_literal(title))
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=120, format="png")

@@ -189,7 +189,7 @@ class RunDirectory:
         # nothing is changed before every check above has passed
         (self.root / "summary.json").unlink(missing_ok=True)
         tmp = self.root / "history.csv.tmp"
-        tmp.write_text("\n".join(lines[:at.rows + 1]) + "\n")
+        tmp.write_bytes(("\r\n".join(lines[:at.rows + 1]) + "\r\n").encode())  # csv's line ending, as the rows
         tmp.replace(history)
         owned = {p.name for p in _owned_files(self.root) if p.parent == self.fields.resolve()}
         for path in self.fields.glob("*.vtu") if self.fields.is_dir() else []:
@@ -198,6 +198,9 @@ class RunDirectory:
                 path.unlink()
         for name in owned:  # frames whose write the kill interrupted
             (self.fields / (name + ".partial")).unlink(missing_ok=True)
+        for path in self.plots.glob("*.png.partial") if self.plots.is_dir() else []:  # plots likewise
+            if f"plots/{path.name.removesuffix('.partial')}" in self._written:
+                path.unlink()
         self._frames = frames
         for series, kept in frames.items():
             pvd = self.fields / f"{series}.pvd"
