@@ -17,7 +17,7 @@ size (:data:`SMALL_PAIRS` point-node pairs), numba above. The choice is made whe
 objects that hold kernels are built (a basis evaluation, a sparsity pattern), so it is
 fixed for a run and the same in every process. :func:`kernel_policy` sets the mode for
 a block (an analysis whose kernels run at every Newton iteration prepares under
-``numba``: there numba's start-up is paid back and the twins' 2-5x slower calls are not);
+``numba``: there numba's start-up is paid back and the twins' 2-8x slower calls are not);
 the environment variable ``LMESIM_KERNELS`` = ``numba`` or ``numpy`` overrides both
 (tests and comparisons); ``auto`` there is the same as unset.
 """
