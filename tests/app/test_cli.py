@@ -210,3 +210,30 @@ def test_a_closed_standard_output_does_not_fail_a_completed_run(tmp_path):
     assert proc.wait() == 0, err
     assert "Traceback" not in err and "BrokenPipe" not in err
     assert (tmp_path / "run" / "summary.json").is_file()
+
+
+def test_closed_pipes_and_streams_are_not_errors(tmp_path):
+    """``lmesim cases | head -c 0``, a run whose stderr (progress bar) is a closed pipe, ``lmesim run ... >&-``."""
+    import subprocess
+    import sys
+
+    from tests.plate_case import plate_case
+
+    case = tmp_path / "plate.toml"
+    case.write_text(plate_case("pipes", end_s=2000.0, output="plots = false"))
+    cli = [sys.executable, "-m", "lmesim.app.cli"]
+    for args in (["cases"], ["materials"], ["check", str(case)]):
+        proc = subprocess.Popen(cli + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        proc.stdout.close()
+        err = proc.stderr.read().decode()
+        assert proc.wait() == 0 and "Traceback" not in err and "Broken pipe" not in err, (args, err)
+    both = subprocess.Popen(cli + ["run", str(case), "--out", str(tmp_path / "bar")], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT)
+    both.stdout.close()  # the progress bar's stream has gone: the run goes on without it
+    assert both.wait() == 0
+    assert '"status": "completed"' in (tmp_path / "bar" / "summary.json").read_text()
+    closed = subprocess.run(cli + ["run", str(case), "--out", str(tmp_path / "closed"), "--no-progress"],
+                            stdout=None, stderr=subprocess.PIPE, text=True, close_fds=True,
+                            preexec_fn=lambda: __import__("os").close(1))
+    assert closed.returncode == 0, closed.stderr
+    assert "Traceback" not in closed.stderr

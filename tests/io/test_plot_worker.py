@@ -189,3 +189,25 @@ def test_the_child_ignores_modules_in_the_working_directory(tmp_path):
     res = subprocess.run([sys.executable, "-P", "-c", code], capture_output=True, text=True, cwd=tmp_path, env=env)
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == "[('history.png', None), ('field.png', None)]"
+
+
+def test_no_child_for_a_case_without_plots_or_a_case_that_will_be_refused(tmp_path, monkeypatch):
+    from lmesim.app import runner
+
+    started = []
+    monkeypatch.setattr(runner.PlotWorker, "start", classmethod(lambda cls: started.append(1)))
+    none = tmp_path / "none.toml"
+    none.write_text(plate_case("none", output="plots = false"))
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[case\n")
+    assert not runner._wants_plots(none, None) and not runner._wants_plots(bad, None)
+    assert not runner._wants_plots(tmp_path / "missing.toml", None)
+    some = tmp_path / "some.toml"
+    some.write_text(plate_case("some"))
+    assert runner._wants_plots(some, None) and not runner._wants_plots(some, {"output": {"plots": False}})
+    assert runner._wants_plots(none, {"output": {"plots": True}})
+    monkeypatch.delitem(sys.modules, "matplotlib", raising=False)  # as in a fresh lmesim run process
+    runner.run_case(none, tmp_path / "out", progress=False, plot_process=True)
+    assert started == []
+    runner.run_case(some, tmp_path / "out2", {"output": {"plots": False}}, progress=False, plot_process=True)
+    assert started == []

@@ -74,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return _main(args)
     except KeyboardInterrupt:
-        sys.stderr.write("lmesim: interrupted\n")
+        _write_err("lmesim: interrupted\n")
         return EXIT_INTERRUPTED
     finally:
         if previous is not None:
@@ -91,31 +91,31 @@ def _main(args: argparse.Namespace) -> int:
         for name, factory in PRESETS.items():
             mat = factory()
             laws = " + ".join(d.model for d in mat.flow.domains)
-            sys.stdout.write(f"{name:24s} {laws:28s} {mat.source}\n")
+            _write_out(f"{name:24s} {laws:28s} {mat.source}\n")
         return EXIT_OK
     if args.command == "cases":
         for name, _path, desc in shipped_cases():
-            sys.stdout.write(f"{name:28s} {desc}\n")
+            _write_out(f"{name:28s} {desc}\n")
         return EXIT_OK
     try:
         path = resolve(args.case)  # a str: a name may mean a shipped example
         if args.command == "check":
             case = check_case(path)
-            sys.stdout.write(f"{path}: ok ({describe(case)})\n")
+            _write_out(f"{path}: ok ({describe(case)})\n")
             return EXIT_OK
         log.debug("running %s into %s", path, args.out)
         summary = run_case(path, args.out, progress=not args.no_progress, restart=args.restart, plot_process=True)
     except INPUT_ERRORS as exc:
-        sys.stderr.write(f"lmesim: error: {exc}\n")
+        _write_err(f"lmesim: error: {exc}\n")
         return EXIT_INPUT
     except OSError as exc:  # the run directory could not be finished (disk full, removed)
-        sys.stderr.write(f"lmesim: error: writing {args.out if args.command == 'run' else args.case}: {exc}\n")
+        _write_err(f"lmesim: error: writing {args.out if args.command == 'run' else args.case}: {exc}\n")
         return EXIT_FAILED
     if summary["status"] == "interrupted":
-        sys.stderr.write(f"lmesim: {summary['case']} interrupted: {summary.get('message', '')}\n")
+        _write_err(f"lmesim: {summary['case']} interrupted: {summary.get('message', '')}\n")
         return EXIT_INTERRUPTED
     if summary["status"] != "completed":
-        sys.stderr.write(f"lmesim: {summary['case']} failed: {summary.get('message', '')}\n")
+        _write_err(f"lmesim: {summary['case']} failed: {summary.get('message', '')}\n")
         return EXIT_FAILED
     metrics = ", ".join(f"{k} = {v:.6g}" for k, v in summary.get("metrics", {}).items() if v is not None)
     _write_out(f"{summary['case']}: completed in {summary['wall_time_s']:.2f} s, "
@@ -123,15 +123,25 @@ def _main(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _write_out(text: str) -> None:
-    """Standard output that may be closed early (``lmesim run ... | head``): the run stands, the text is lost."""
+def _write_out(text: str, stream: str = "stdout") -> None:
+    """Write to a standard stream that may be closed (`| head`, `>&-`): the text is lost, not the run."""
+    out = getattr(sys, stream)
+    if out is None:
+        return
     try:
-        sys.stdout.write(text)
-        sys.stdout.flush()
-    except BrokenPipeError:
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())  # so that the interpreter's own flush at exit stays quiet
-        os.close(devnull)
+        out.write(text)
+        out.flush()
+    except (BrokenPipeError, ValueError):
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, out.fileno())  # so that the interpreter's own flush at exit stays quiet
+            os.close(devnull)
+        except (OSError, ValueError):
+            pass
+
+
+def _write_err(text: str) -> None:
+    _write_out(text, "stderr")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -37,7 +37,7 @@ from lmesim.app.examples import resolve
 from lmesim.core.case import Case
 from lmesim.core.errors import InputError, RunInterrupted, SolverError
 from lmesim.core.jit import kernel_choice
-from lmesim.io.case import build_analysis, load_case
+from lmesim.io.case import build_analysis, load_case, read_toml
 from lmesim.io.checkpoint import (
     Checkpoint,
     CheckpointError,
@@ -101,28 +101,37 @@ class _Progress:
 
         self._redirect = logging_redirect_tqdm()
         self._redirect.__enter__()
-        if self.span is not None:  # simulated time: the step count is not known in advance
-            self.bar = tqdm(total=self.span, initial=self.time_s, desc=analysis.case.name, unit="s", leave=False,
-                            bar_format="{l_bar}{bar}| t = {n:.4g} / {total:.4g} s [{elapsed}<{remaining}{postfix}]")
-        else:
-            self.bar = tqdm(total=analysis.total_steps, initial=start.index if start is not None else 0,
-                            desc=analysis.case.name, unit="step", leave=False)
+        try:
+            if self.span is not None:  # simulated time: the step count is not known in advance
+                self.bar = tqdm(total=self.span, initial=self.time_s, desc=analysis.case.name, unit="s", leave=False,
+                                bar_format="{l_bar}{bar}| t = {n:.4g} / {total:.4g} s [{elapsed}<{remaining}{postfix}]")
+            else:
+                self.bar = tqdm(total=analysis.total_steps, initial=start.index if start is not None else 0,
+                                desc=analysis.case.name, unit="step", leave=False)
+        except OSError:  # no terminal to draw on
+            self._redirect.__exit__(None, None, None)
 
     def on_step(self, step: Step) -> None:
         if self.bar is None or step.index == 0:
             return
-        if self.span is not None:
-            self.bar.update(min(step.time_s, self.span) - self.time_s)
-            self.time_s = min(step.time_s, self.span)
-        else:
-            self.bar.update(1)
-        self.bar.set_postfix_str(self.analysis.progress_note(step), refresh=False)
+        try:
+            if self.span is not None:
+                self.bar.update(min(step.time_s, self.span) - self.time_s)
+                self.time_s = min(step.time_s, self.span)
+            else:
+                self.bar.update(1)
+            self.bar.set_postfix_str(self.analysis.progress_note(step), refresh=False)
+        except OSError:  # the terminal or pipe has gone (``2>&1 | head``): the run goes on without a bar
+            self.close()
 
     def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
+        bar, self.bar = self.bar, None
+        if bar is not None:
+            try:
+                bar.close()
+            except OSError:
+                pass
             self._redirect.__exit__(None, None, None)
-            self.bar = None
 
 
 class _Checkpoints:
@@ -341,7 +350,8 @@ def run_case(path: str | Path, out: str | Path, overrides: dict | None = None,
         raise OutputError(f"--out {out!r}: name the run directory with a path")
     kernel_choice()  # a bad LMESIM_KERNELS stops the run here, in its own words
     check_output_dir(out)
-    worker = PlotWorker.start() if plot_process and "matplotlib" not in sys.modules else None
+    worker = (PlotWorker.start() if plot_process and "matplotlib" not in sys.modules and _wants_plots(path, overrides)
+              else None)
     try:
         case = load_case(resolve(path), overrides)
         if not case["output"]["plots"] and worker is not None:
@@ -359,6 +369,22 @@ def run_case(path: str | Path, out: str | Path, overrides: dict | None = None,
     finally:
         if worker is not None:
             worker.close()
+
+
+def _wants_plots(path: str | Path, overrides: dict | None) -> bool:
+    """Whether the case asks for plots (``[output] plots``, default true); False for a file that will be refused.
+
+    A quick look before the case is validated, so that the plot child starts as early as
+    possible, and not at all for ``plots = false`` or bad input.
+    """
+    try:
+        raw = read_toml(Path(resolve(path)))
+    except (InputError, OSError, TypeError):
+        return False
+    output = raw.get("output", {})
+    plots = (overrides or {}).get("output", {}).get("plots", output.get("plots", True) if isinstance(output, dict)
+                                                     else True)
+    return plots is not False
 
 
 def _check_restartable(out: Path) -> None:
