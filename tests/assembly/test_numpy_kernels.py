@@ -20,24 +20,14 @@ from lmesim.assembly import graph, numpy_kernels, scatter
 from lmesim.assembly.dofs import DofMap
 from lmesim.assembly.pattern import SparsityPattern
 from lmesim.basis.body import BodyBasis
-from lmesim.geometry.discretization import Discretization
-from lmesim.geometry.nodesets import grid_nodes, rectangle_nodes, rz_section_nodes
+from tests.kernel_bodies import BODIES, small_discretization
 
-BODIES = [("planar", 3), ("planar", 1), ("axisymmetric", 3), ("axisymmetric", 1), ("3d", 4)]
 LAYOUTS = ["scalar", "vector", "uT", "TuX"]
 
 
 @cache
 def _body(kind: str, points: int) -> SimpleNamespace:
-    if kind == "axisymmetric":
-        nodes = rz_section_nodes(0.1, 0.2, 0.0, 0.1, [6, 5], 0.2, 3)
-    elif kind == "3d":
-        nodes = grid_nodes([0.0, 0.0, 0.0], [1.0, 1.0, 1.0], [2, 2, 2], 0.2, 3)
-    else:
-        nodes = rectangle_nodes([0.0, 0.0], [1.0, 0.8], [7, 5], 0.2, 3)
-    disc = Discretization.build(nodes, kind="axisymmetric" if kind == "axisymmetric" else "planar",
-                                points_per_simplex=points)
-    bb = BodyBasis.build(disc, 1.8, correction=True)
+    bb = BodyBasis.build(small_discretization(kind, points), 1.8, correction=True)
     sf = bb.sf
     return SimpleNamespace(offsets=sf.offsets, indices=sf.indices, n_nodes=sf.n_nodes, n_points=sf.n_points,
                            values=sf.values, grads=sf.grads, test=bb.test_grads, hoop=bb.hoop,

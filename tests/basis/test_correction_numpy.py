@@ -17,22 +17,13 @@ import scipy.sparse as sp
 from lmesim.assembly.graph import node_adjacency
 from lmesim.basis import correction, correction_numpy
 from lmesim.basis.body import BodyBasis
-from lmesim.geometry.discretization import Discretization
-from lmesim.geometry.nodesets import grid_nodes, rectangle_nodes, rz_section_nodes
-
-CASES = [("planar", 3), ("planar", 1), ("axisymmetric", 3), ("axisymmetric", 1), ("3d", 4)]
+from tests.kernel_bodies import BODIES, small_discretization
 
 
 @cache
 def _body(kind: str, points: int) -> SimpleNamespace:
-    if kind == "axisymmetric":
-        nodes = rz_section_nodes(0.1, 0.2, 0.0, 0.1, [6, 5], 0.2, 3)
-    elif kind == "3d":
-        nodes = grid_nodes([0.0, 0.0, 0.0], [1.0, 1.0, 1.0], [2, 2, 2], 0.2, 3)
-    else:
-        nodes = rectangle_nodes([0.0, 0.0], [1.0, 0.8], [7, 5], 0.2, 3)
     axi = kind == "axisymmetric"
-    disc = Discretization.build(nodes, kind="axisymmetric" if axi else "planar", points_per_simplex=points)
+    disc = small_discretization(kind, points)
     bb = BodyBasis.build(disc, 1.8, correction=False)
     sf, mp, bnd = bb.sf, disc.points, disc.boundary
     defect = correction.integration_defect(sf, sf.grads, mp.weight, bb.boundary, bnd.qweight,
@@ -54,7 +45,7 @@ def _moments(b: SimpleNamespace) -> tuple:
     return correction._moments(sf.offsets, sf.indices, sf.values, b.nodes, b.x, b.weight)
 
 
-@pytest.mark.parametrize(("kind", "points"), CASES)
+@pytest.mark.parametrize(("kind", "points"), BODIES)
 def test_moments(kind, points):
     b = _body(kind, points)
     sf = b.sf
@@ -63,7 +54,7 @@ def test_moments(kind, points):
         _close(g, r)
 
 
-@pytest.mark.parametrize(("kind", "points"), CASES)
+@pytest.mark.parametrize(("kind", "points"), BODIES)
 def test_assemble_system_with_nodes_in_no_neighbourhood(kind, points):
     b = _body(kind, points)
     sf = b.sf
@@ -79,7 +70,7 @@ def test_assemble_system_with_nodes_in_no_neighbourhood(kind, points):
     _close(got[2], ref[2])
 
 
-@pytest.mark.parametrize(("kind", "points"), CASES)
+@pytest.mark.parametrize(("kind", "points"), BODIES)
 def test_apply_correction(kind, points):
     b = _body(kind, points)
     sf = b.sf

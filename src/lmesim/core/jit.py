@@ -38,7 +38,7 @@ from lmesim.core.errors import InputError
 #: Point-node pairs (shape-function entries) below which the numpy twins run instead of
 #: numba in ``auto`` mode. Whole linear runs are faster with the twins up to 2.5e5 pairs
 #: and slower from about 5e5 (numba's start-up is 0.5 s; measured by the review of issue
-#: 9); in a process where numba is loaded already the twins cost 0.1-0.3 s more at 1.5e5.
+#: 9); in a process where numba is loaded already the LME twin alone costs 0.13 s more at 1.4e5.
 SMALL_PAIRS = 150_000
 KERNEL_CHOICES = ("auto", "numba", "numpy")
 
