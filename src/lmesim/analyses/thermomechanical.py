@@ -32,7 +32,8 @@ from lmesim.core.schema import REQUIRED, Key, at_least, in_range, label, one_of,
 from lmesim.materials.state import ConstitutiveError, ConstitutiveUpdate
 from lmesim.physics.conditions import BoundaryFlux, Convection
 from lmesim.physics.conduction import boundary_load
-from lmesim.physics.thermomechanics import CoupledBody
+from lmesim.physics.terms import BoundaryHeat, DeadLoad, Inertia, Term
+from lmesim.physics.thermomechanics import BodyTerm, CoupledBody
 from lmesim.solvers.adaptive import StepControl, march
 from lmesim.solvers.constraints import Constraints, TiedGroup
 from lmesim.solvers.coupled import CoupledProblem, CoupledState
@@ -292,11 +293,26 @@ class Thermomechanical(CoupledOutputs):
         s = case["solver"]
         settings = NewtonSettings(tol=s["newton_tol"], max_iterations=s["max_iterations"],
                                   line_search=s["line_search"])
-        self.problem = CoupledProblem(self.body, self.constraints, self._dead_load, self._fluxes, self._convection,
-                                      mass, settings,
+        self.problem = CoupledProblem(self.body, self.constraints, self.build_terms(mass), mass, settings,
                                       make_solver(s["linear_solver"], symmetric=True, definite=False))
         t = case["time"]
         self.control = StepControl(t["dt_s"], t["dt_min_s"], t["dt_max_s"], t["growth"], t["cut"])
+
+    def build_terms(self, mass) -> list[Term]:
+        """The terms of the coupled potential: the body, inertia, dead loads, boundary heat, contacts."""
+        body = self.body
+        u_mask = np.zeros(body.size, dtype=bool)
+        u_mask[body.u_dofs] = True
+        terms: list[Term] = [BodyTerm(body)]
+        if mass is not None:
+            terms.append(Inertia(mass, u_mask))
+        if self._tractions or self._gravity is not None:
+            terms.append(DeadLoad(self._dead_load, u_mask))
+        if self._fluxes or self._convection:
+            bnd = self.disc.boundary
+            terms.append(BoundaryHeat(self.bb.boundary.matrix(), bnd.qweight, bnd.qx, body.T_dofs, self._fluxes,
+                                      self._convection))
+        return terms
 
     def _dead_load(self, t: float) -> np.ndarray:
         """Nodal dead forces (N,) on the u dofs at time t: tractions, pressures, body forces, N."""

@@ -30,9 +30,7 @@ import numpy as np
 from lmesim.analyses.base import CheckpointValue, Step
 from lmesim.analyses.common import MeshAnalysis, nodal_average
 from lmesim.core.errors import InputError
-from lmesim.core.fields import FieldStore
 from lmesim.core.outputs import FieldFrame, PlotRequest
-from lmesim.materials.state import STATE_FIELDS
 from lmesim.physics.elasticity import von_mises
 from lmesim.solvers.coupled import ENERGY_KEYS, CoupledState
 
@@ -265,43 +263,23 @@ class CoupledOutputs(MeshAnalysis):
     # -- checkpoints ---------------------------------------------------------------------
     def checkpoint_state(self, step: Step) -> dict[str, CheckpointValue]:
         st: CoupledState = step.state["state"]
-        out: dict[str, CheckpointValue] = {"z": st.z, "v": st.v, "a": st.a, "step": int(step.index),
-                                           "time_s": float(step.time_s), "dt_s": float(step.state["dt"]),
-                                           "next_dt_s": float(step.state.get("next_dt") or self.control.dt_initial)}
-        for name in STATE_FIELDS:
-            out[f"mp_{name}"] = st.store[name]
-        for k, v in st.energy.items():
-            out[f"energy_{k}"] = float(v)
+        out: dict[str, CheckpointValue] = dict(self.problem.checkpoint(st))
+        out.update({"step": int(step.index), "dt_s": float(step.state["dt"]),
+                    "next_dt_s": float(step.state.get("next_dt") or self.control.dt_initial)})
         for k, v in self.initial_energy.items():
-            out[f"initial_{k}"] = float(v)
-        if st.boundary_force is not None:
-            out["boundary_force"] = st.boundary_force
-            out["reaction"] = st.reaction
+            out[f"initial.{k}"] = float(v)
         return out
 
     def restore(self, state: dict[str, CheckpointValue]) -> Step:
-        n, m = self.body.size, self.disc.points.count
-
-        def array(name: str, shape: tuple[int, ...]) -> np.ndarray:
-            a = state.get(name)
-            if not isinstance(a, np.ndarray) or a.shape != shape or not np.all(np.isfinite(a)):
-                raise InputError(f"checkpoint of {self.case.name}: {name} is missing or not {shape} finite "
-                                 "values: run without --restart")
-            return np.array(a, dtype=float)
-
-        store = FieldStore(m)
-        shapes = {"Fp": (m, 3, 3), "F_prev": (m, 3, 3)}
-        for name in STATE_FIELDS:
-            store.add(name, array(f"mp_{name}", shapes.get(name, (m,))))
-        energy = {k: float(state.get(f"energy_{k}", 0.0)) for k in ENERGY_KEYS}
-        st = CoupledState(array("z", (n,)), array("v", (n,)), array("a", (n,)), float(state["time_s"]), store,
-                          energy, last_dt=float(state["dt_s"]))
-        if "boundary_force" in state:
-            st.boundary_force = array("boundary_force", (n,))
-            st.reaction = array("reaction", (n,))
-        self.initial_energy = {k: float(state[f"initial_{k}"]) for k in ("kinetic_J", "internal_J",
-                                                                         "stored_elastic_J")}
-        terms = self.problem.body.evaluate(store, st.z, max(float(state["dt_s"]), 1e-300), None, tangent=False) \
+        template = self.initial_state()  # shapes and fields of a fresh state; sets initial_energy
+        st = self.problem.restore(state, template, f"checkpoint of {self.case.name}")
+        try:
+            self.initial_energy = {k: float(state[f"initial.{k}"]) for k in self.initial_energy}
+        except KeyError as exc:
+            raise InputError(f"checkpoint of {self.case.name}: {exc.args[0]} is missing: run without --restart") \
+                from None
+        dt = float(state["dt_s"])
+        terms = self.problem.body.evaluate(st.store, st.z, max(dt, 1e-300), None, tangent=False) \
             if int(state["step"]) > 0 else None
-        return Step(int(state["step"]), st.time_s, {"state": st, "report": None, "dt": float(state["dt_s"]),
+        return Step(int(state["step"]), st.time_s, {"state": st, "report": None, "dt": dt,
                                                     "cuts": 0, "terms": terms, "next_dt": float(state["next_dt_s"])})

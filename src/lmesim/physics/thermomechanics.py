@@ -42,6 +42,7 @@ from lmesim.core.fields import FieldStore
 from lmesim.materials.conduction import pulled_back_conductivity
 from lmesim.materials.state import ConstitutiveError, ConstitutiveUpdate, UpdateResult
 from lmesim.physics.kinematics import deformation_gradient, internal_force
+from lmesim.physics.terms import StepContext, Term, TermState, TermValue
 
 
 @dataclass
@@ -245,3 +246,48 @@ def _mean_abs_gradient(sf, rows: np.ndarray) -> np.ndarray:
     """(m,) mean |G_a| over each point's neighbours, 1/m."""
     g = np.abs(sf.grads).sum(axis=1)
     return np.bincount(rows, g, minlength=sf.n_points) / np.maximum(sf.neighbour_counts(), 1)
+
+
+class BodyTerm(Term):
+    """The body as a term of the coupled potential: :class:`CoupledBody` (internal forces, thermal
+    residual, exact symmetric tangent) with its lagged sources, its state the material points.
+
+    The step's heat sources are lagged (known at the step start, so the tangent stays the
+    Hessian): the conduction entropy production of :meth:`CoupledBody.conduction_entropy_heat`
+    and, for classic Taylor-Quinney heating, the heat the previous step released, whole (its
+    rate times the previous step size, so no heat is created or lost when dt changes).
+    """
+
+    name = "body"
+
+    def __init__(self, body: CoupledBody):
+        self.body = body
+        indptr, indices = body.pattern.indptr, body.pattern.indices
+        self._rows = np.repeat(np.arange(indptr.size - 1), np.diff(indptr))
+        self._cols = indices
+
+    def structure(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._rows, self._cols
+
+    def begin_step(self, ctx: StepContext) -> np.ndarray | None:
+        body = self.body
+        heat = body.conduction_entropy_heat(ctx.store, ctx.z_n, ctx.dt)
+        if body.update.explicit_heating:
+            heat = ctx.store["heat_rate"] * ctx.last_dt + (0.0 if heat is None else heat)
+        return heat
+
+    def evaluate(self, z: np.ndarray, ctx: StepContext, prep: np.ndarray | None) -> TermValue:
+        terms = self.body.evaluate(ctx.store, z, ctx.dt, prep, tangent=False)
+        return TermValue(terms.energy, terms.residual, force_scale=terms.force_scale, heat_scale=terms.heat_scale,
+                         extra={"terms": terms})
+
+    def tangent_data(self, z, ctx, prep, value: TermValue) -> np.ndarray:
+        return self.body.tangent_data(value.extra["terms"])
+
+    def commit(self, z, ctx, prep, value: TermValue) -> tuple[TermState, dict[str, float]]:
+        terms: BodyTerms = value.extra["terms"]
+        res = terms.update
+        self.body.update.commit(ctx.store, terms.F, terms.T, res)  # in place: a rejected step never gets here
+        w = self.body.weight
+        return {}, {"plastic_work_J": float(np.dot(w, res.plastic_work)),
+                    "dissipated_J": float(np.dot(w, res.heat_source))}

@@ -1,41 +1,40 @@
-"""One monolithic thermo-mechanical step: body, boundary terms, inertia, constraints, Newton.
+"""One monolithic thermo-mechanical step: a sum of terms, constraints, Newton.
 
 The step ``n -> n+1`` solves the stationarity of the incremental potential
-(formulation notes section 2) in the nodal displacements and temperatures at once:
+(formulation notes section 2) in the nodal displacements and temperatures at once. The
+potential is a sum of :class:`~lmesim.physics.terms.Term` objects (the body, inertia, dead
+loads, boundary heat, contact, ...): each adds its residual and its tangent entries, the
+problem sums them into one fixed sparsity pattern (built once, with a map from each term's
+entries into it) and hands the reduced matrix to the linear solver. Constraints
+``z = T q + g(t)`` (:class:`~lmesim.solvers.constraints.Constraints`) hold prescribed
+displacement components and temperatures, and rigid platens (tied groups driven by a force
+or a displacement).
 
-* body: :class:`~lmesim.physics.thermomechanics.CoupledBody` (internal forces, thermal
-  residual, exact symmetric tangent);
-* dead loads: tractions and pressures on the reference boundary and body forces,
-  ``- f_ext . u`` in the potential;
-* heat through the boundary: an imposed flux ``q`` (W/m^2, into the body) adds
-  ``+ dt q (T - T_n) / T_n`` per area, convection ``- dt h (T - T_air)^2 / (2 T_n)``,
-  so that the thermal residual is the heat equation divided by ``T_n`` (J/K);
-* inertia (implicit dynamics): Newmark's average-acceleration (trapezoidal) rule,
-  ``a = 4 (u - u_n - dt v_n) / dt^2 - a_n``, the term ``M a`` in the mechanical residual
-  and ``4 M / dt^2`` in the tangent; it conserves the energy of a linear elastic body
-  exactly and keeps the tangent symmetric;
-* constraints ``z = T q + g(t)`` (:class:`~lmesim.solvers.constraints.Constraints`):
-  prescribed displacement components and temperatures, and rigid platens (tied groups
-  driven by a force or a displacement).
+Terms with an augmented Lagrangian (contact) update their multipliers after Newton has
+converged and the step is solved again from there, the iterations counted in the step's
+report. Every term's state lives in :class:`CoupledState` (``terms``): a rejected step
+commits nothing, and a checkpoint holds every term's state by construction
+(:meth:`CoupledProblem.checkpoint`).
 
 Units: SI; axisymmetric forces and heat flows are those of the whole ring.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 
+from lmesim.core.errors import InputError
 from lmesim.core.fields import FieldStore
-from lmesim.core.timefunctions import evaluate as evaluate_value
-from lmesim.physics.conditions import BoundaryFlux, Convection
+from lmesim.physics.terms import StepContext, Term, TermState
 from lmesim.physics.thermomechanics import BodyTerms, CoupledBody
 from lmesim.solvers.constraints import Constraints
 from lmesim.solvers.linear import LinearSolver, direct_solver
-from lmesim.solvers.newton import Evaluation, NewtonReport, NewtonSettings, newton
+from lmesim.solvers.newton import Evaluation, NewtonFailure, NewtonReport, NewtonSettings, newton
 
 
 @dataclass
@@ -44,7 +43,8 @@ class CoupledState:
 
     z : (N,) dofs (u in m, T in K); v, a : (N,) velocity m/s and acceleration m/s^2
     (zero on the T dofs and in quasi-static runs); time_s; store : material points;
-    energy : running energy-balance terms (J), see :meth:`CoupledProblem.energy_terms`
+    energy : running energy-balance terms (J), see :data:`ENERGY_KEYS`;
+    terms : each term's committed state, by term name
     """
 
     z: np.ndarray
@@ -56,38 +56,69 @@ class CoupledState:
     boundary_force: np.ndarray | None = None  # (N,) external + support forces on the u dofs, N
     reaction: np.ndarray | None = None  # (N,) residual on constrained dofs at the end of the step
     last_dt: float = 0.0  # size of the step that produced this state, s (0: the initial state)
+    terms: dict[str, TermState] = field(default_factory=dict)
 
 
 ENERGY_KEYS = ("external_work_J", "heat_in_J", "heat_out_J", "plastic_work_J", "dissipated_J")
 
+#: Augmented-Lagrangian passes (Newton solves) per step before the step counts as failed
+MAX_AUGMENTATIONS = 50
 
-@dataclass
+
 class CoupledProblem:
     """The coupled problem of one body; :meth:`step` advances a :class:`CoupledState` by dt.
 
     Parameters
     ----------
-    body : the body's discrete operators
+    body : the body's discrete operators (its term, :class:`~lmesim.physics.thermomechanics.BodyTerm`,
+        must be among ``terms``)
     constraints : prescribed dofs and tied groups on the coupled dof vector (N,)
-    dead_load : t -> (N,) nodal dead forces (tractions, pressures, body forces) on the u dofs, N
-    fluxes : imposed boundary heat fluxes (W/m^2 into the body)
-    convection : convective boundary conditions
-    mass : (N, N) mass matrix (kg) for implicit dynamics, None for a quasi-static problem
+    terms : the terms of the potential, names unique
+    mass : (N, N) mass matrix (kg) for implicit dynamics (its :class:`~lmesim.physics.terms.Inertia`
+        term among ``terms``), None for a quasi-static problem
     newton_settings : tolerances of the Newton solve
     solver : linear solver of the (symmetric indefinite) tangent
     """
 
-    body: CoupledBody
-    constraints: Constraints
-    dead_load: Callable[[float], np.ndarray]
-    fluxes: Sequence[BoundaryFlux] = ()
-    convection: Sequence[Convection] = ()
-    mass: sp.csr_matrix | None = None
-    newton_settings: NewtonSettings = field(default_factory=NewtonSettings)
-    solver: LinearSolver | None = None
+    def __init__(self, body: CoupledBody, constraints: Constraints, terms: Sequence[Term],
+                 mass: sp.csr_matrix | None = None, newton_settings: NewtonSettings | None = None,
+                 solver: LinearSolver | None = None):
+        self.body = body
+        self.terms = list(terms)
+        names = [t.name for t in self.terms]
+        if len(set(names)) != len(names):
+            raise ValueError(f"term names must be unique, got {names}")
+        self.mass = mass
+        self.newton_settings = newton_settings or NewtonSettings()
+        self.solver = solver
+        self.symmetric = all(t.symmetric for t in self.terms)
+        self._u_mask = np.zeros(body.size, dtype=bool)  # (N,) the displacement dofs
+        self._u_mask[body.u_dofs] = True
+        self._build_pattern()
+        self.set_constraints(constraints)
 
-    def __post_init__(self):
-        self._t = self.constraints.matrix()
+    # -- structure -----------------------------------------------------------------------
+    def _build_pattern(self) -> None:
+        """One CSR pattern for the sum of the terms, and each term's entry map into it."""
+        n = self.body.size
+        parts = [(t, t.structure()) for t in self.terms]
+        rows = [np.asarray(s[0], dtype=np.int64) for _, s in parts if s is not None]
+        cols = [np.asarray(s[1], dtype=np.int64) for _, s in parts if s is not None]
+        keys = np.unique(np.concatenate(rows) * n + np.concatenate(cols)) if rows else np.zeros(0, np.int64)
+        r, c = keys // n, keys % n
+        self.indptr = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(np.bincount(r, minlength=n), out=self.indptr[1:])
+        self.indices = c
+        self._maps: dict[str, np.ndarray] = {}
+        for term, s in parts:
+            if s is not None:
+                self._maps[term.name] = np.searchsorted(keys, np.asarray(s[0], np.int64) * n
+                                                        + np.asarray(s[1], np.int64))
+
+    def set_constraints(self, constraints: Constraints) -> None:
+        """Use these constraints from the next step on (a new phase may hold other dofs)."""
+        self.constraints = constraints
+        self._t = constraints.matrix()
         self._tt = self._t.T.tocsr()
         counts = np.asarray(self._t.sum(axis=0)).ravel()
         self._counts = np.maximum(counts, 1.0)
@@ -96,19 +127,17 @@ class CoupledProblem:
         self._q_heat = (self._tt @ is_T.astype(float)) > 0
         self._q_mech = ~self._q_heat
         self._constrained = np.asarray(self._t.sum(axis=1)).ravel() == 0  # fixed dofs
-        for grp in self.constraints.groups:
+        for grp in constraints.groups:
             self._constrained[grp.dofs] = True
-        bnd = self.body.bb.boundary
-        self._nb = bnd.matrix()  # (g, n) boundary values
-        self._qw = self.body.bb.disc.boundary.qweight
-        self._qx = self.body.bb.disc.boundary.qx
-        self._h = np.zeros(self._qw.size)
-        for c in self.convection:
-            self._h[c.points] += c.coefficient
-        self._u_mask = np.zeros(self.body.size, dtype=bool)  # (N,) the displacement dofs
-        self._u_mask[self.body.u_dofs] = True
         # every temperature prescribed (isothermal runs): the u-T and T-T blocks drop out of the reduction
         self.body.thermal_blocks = bool(self._q_heat.any())
+
+    def term(self, name: str) -> Term:
+        """The term called ``name``."""
+        for t in self.terms:
+            if t.name == name:
+                return t
+        raise KeyError(name)
 
     @property
     def dynamic(self) -> bool:
@@ -123,37 +152,25 @@ class CoupledProblem:
         """The reduced unknowns q (nq,) of a full dof vector z (N,) (a group's mean for tied dofs)."""
         return (self._tt @ z) / self._counts
 
-    # -- boundary heat -------------------------------------------------------------------
-    def _boundary_setup(self, z_n: np.ndarray, t: float, dt: float) -> dict:
-        """What the boundary heat terms of a step need, computed once per step (not per iterate)."""
-        if not self.fluxes and not self.convection:
-            return {"active": False, "matrix": None}
-        nb, w = self._nb, self._qw
-        _, T_n = self.body.split(z_n)
-        Tnq = nb @ T_n
-        q_in = np.zeros(w.size)
-        for f in self.fluxes:
-            q_in[f.points] += evaluate_value(f.value, self._qx[f.points], t)
-        air = np.zeros(w.size)
-        for c in self.convection:
-            air[c.points] = evaluate_value(c.air_temperature, self._qx[c.points], t)
-        matrix = None
-        if self.convection:
-            matrix = _embed(-dt * (nb.T @ sp.diags(w * self._h / Tnq) @ nb), self.body)  # negative: max in T
-        return {"active": True, "matrix": matrix, "q_in": q_in, "air": air, "scale": dt * w / Tnq}
+    def initial_term_states(self) -> dict[str, TermState]:
+        return {t.name: t.initial_state() for t in self.terms}
 
-    def _boundary_heat(self, z: np.ndarray, setup: dict) -> tuple[np.ndarray, float, float]:
-        """Thermal residual of the boundary terms (n,), J/K, and the heat flows in and out (W)."""
-        if not setup["active"]:
-            return np.zeros(self.body.n_nodes), 0.0, 0.0
-        _, T = self.body.split(z)
-        nb = self._nb
-        flux = setup["q_in"] - self._h * (nb @ T - setup["air"])  # W/m^2 into the body
-        r = nb.T @ (setup["scale"] * flux)  # + dt q / T_n per area: the heat equation divided by T_n
-        flow = self._qw * flux
-        return r, float(flow[flow > 0].sum()), float(-flow[flow < 0].sum())
+    def assemble(self, z: np.ndarray, ctx: StepContext, preps: list, values: list) -> sp.csr_matrix:
+        """The full tangent (N, N) of the terms at their evaluated point, in the fixed pattern."""
+        data = np.zeros(self.indices.size)
+        for term, prep, value in zip(self.terms, preps, values, strict=True):
+            part = term.tangent_data(z, ctx, prep, value)
+            if part is not None:
+                data += np.bincount(self._maps[term.name], part, minlength=data.size)
+        n = self.body.size
+        return sp.csr_matrix((data, self.indices, self.indptr), shape=(n, n))
 
     # -- the step ------------------------------------------------------------------------
+    def context(self, state: CoupledState, dt: float) -> StepContext:
+        terms = state.terms or self.initial_term_states()
+        return StepContext(state.time_s, state.time_s + dt, dt, state.z, state.v, state.a, state.store, terms,
+                           state.last_dt)
+
     def step(self, state: CoupledState, dt: float) -> tuple[CoupledState, NewtonReport, BodyTerms]:
         """Advance ``state`` by ``dt`` seconds.
 
@@ -163,70 +180,85 @@ class CoupledProblem:
         Raises :class:`~lmesim.solvers.newton.NewtonFailure` when Newton does not converge.
         """
         body = self.body
-        t1 = state.time_s + dt
-        z_n = state.z
-        heat = body.conduction_entropy_heat(state.store, z_n, dt)
-        if body.update.explicit_heating:
-            # lagged explicit Taylor-Quinney heat, J/m^3: the heat the previous step released, whole
-            # (not its rate times this dt), so that no heat is created or lost when dt changes
-            heat = state.store["heat_rate"] * state.last_dt + (0.0 if heat is None else heat)
-        f_ext = self.dead_load(t1)
+        ctx = self.context(state, dt)
+        t1 = ctx.t1
+        preps = [t.begin_step(ctx) for t in self.terms]
         g_masters = self.constraints.master_loads(t1)
-        u_mask = self._u_mask
-        # constant within the step: computed once, not at every Newton iterate and line-search trial
-        f_ext_u = np.where(u_mask, f_ext, 0.0)
         g1 = self.constraints.offset(t1)
-        load_scale = max(float(np.abs(f_ext).max(initial=0.0)), float(np.abs(g_masters).max(initial=0.0)),
-                         body.force_floor)
-        c_mass = 4.0 / dt**2
-        inert_base = None
-        if self.dynamic:
-            inert_base = z_n + dt * state.v + 0.25 * dt**2 * state.a  # u-part of the Newmark predictor
-
-        r_fixed = self._boundary_setup(z_n, t1, dt)
+        load_scale = max(float(np.abs(g_masters).max(initial=0.0)), body.force_floor)
 
         def evaluate(q: np.ndarray) -> Evaluation:
             z = self._t @ q + g1
-            terms = body.evaluate(state.store, z, dt, heat, tangent=False)
-            r = terms.residual - f_ext_u
-            r_b, q_in, q_out = self._boundary_heat(z, r_fixed)
-            r[body.T_dofs] += r_b
-            inertia = np.zeros(0)
-            if self.dynamic:
-                inertia = self.mass @ (c_mass * np.where(u_mask, z - inert_base, 0.0))
-                r += inertia
+            values = [t.evaluate(z, ctx, p) for t, p in zip(self.terms, preps, strict=True)]
+            r = np.zeros(body.size)
+            for v in values:
+                if v.residual is not None:
+                    r += v.residual
 
             def tangent() -> sp.csr_matrix:
-                k = body.pattern.matrix(body.tangent_data(terms))
-                if r_fixed["matrix"] is not None:
-                    k = k + r_fixed["matrix"]
-                if self.dynamic:
-                    k = k + c_mass * self.mass
+                k = self.assemble(z, ctx, preps, values)
                 return (self._tt @ k @ self._t).tocsc()
 
             rq = self._tt @ r - g_masters
-            fs = max(terms.force_scale, load_scale, float(np.abs(inertia).max(initial=0.0)))
-            hs = max(terms.heat_scale, body.heat_floor)
-            return Evaluation(rq, tangent, self._q_mech, self._q_heat, fs, hs, payload=(z, terms, r, (q_in, q_out)))
+            fs = max(max(v.force_scale for v in values), load_scale)
+            hs = max(max(v.heat_scale for v in values), body.heat_floor)
+            return Evaluation(rq, tangent, self._q_mech, self._q_heat, fs, hs, payload=(z, values, r))
 
         # quasi-static: extrapolate the last step's motion (v = (z_n - z_n-1) / dt; 2 Newton
         # iterations instead of 7-25 on the tension test). Dynamic: start from z_n; the
         # Newmark velocity and acceleration oscillate after an impact and an extrapolation
         # with them costs more iterations and smaller steps (Taylor bar: 25 % more
         # iterations for 30 % less simulated time over 40 steps)
-        guess = z_n if self.dynamic else z_n + dt * state.v
-        q0 = self.reduce(guess)
-        q, ev, report = newton(evaluate, q0, self.newton_settings, self.solver, what=f"step to t = {t1:.6g} s")
-        z1, terms, r, (q_in, q_out) = ev.payload
-        return self._commit(state, dt, z1, terms, r, f_ext, q_in, q_out), report, terms
+        guess = state.z if self.dynamic else state.z + dt * state.v
+        q = self.reduce(guess)
+        what = f"step to t = {t1:.6g} s"
+        settings = self.newton_settings
+        total = 0
+        history: list = []
+        for _pass in range(MAX_AUGMENTATIONS + 1):
+            try:
+                q, ev, report = newton(evaluate, q, settings, self.solver, what=what)
+            except NewtonFailure as exc:
+                exc.report.iterations += total
+                raise
+            total += report.iterations
+            history += report.history
+            z1, values, r = ev.payload
+            done = [t.augment(z1, ctx, p, v) for t, p, v in zip(self.terms, preps, values, strict=True)]
+            if all(done):
+                break
+            if total >= settings.max_iterations * 4:
+                break
+        if not all(done):
+            report = replace(report, reason="diverged", iterations=total,
+                             message=f"{what}: the augmented Lagrangian did not bring the penetration below its "
+                                     f"tolerance in {total} Newton iterations")
+            raise NewtonFailure(report)
+        report = replace(report, iterations=total, history=history)
+        return self._commit(state, ctx, preps, z1, values, r), report, self._body_terms(values)
 
-    def _commit(self, state: CoupledState, dt: float, z1: np.ndarray, terms: BodyTerms, r: np.ndarray,
-                f_ext: np.ndarray, q_in: float, q_out: float) -> CoupledState:
-        body = self.body
-        store = state.store  # committed in place: a rejected step never reaches here
-        res = terms.update
-        body.update.commit(store, terms.F, terms.T, res)
+    def _body_terms(self, values: list) -> BodyTerms:
+        for term, v in zip(self.terms, values, strict=True):
+            if term.name == "body":
+                return v.extra["terms"]
+        raise KeyError("body")
+
+    def _commit(self, state: CoupledState, ctx: StepContext, preps: list, z1: np.ndarray, values: list,
+                r: np.ndarray) -> CoupledState:
+        body, dt = self.body, ctx.dt
         u_mask = self._u_mask
+        e = dict(state.energy) or dict.fromkeys(ENERGY_KEYS, 0.0)
+        new_terms: dict[str, TermState] = {}
+        force = np.zeros(body.size)
+        q_in = q_out = 0.0
+        for term, prep, value in zip(self.terms, preps, values, strict=True):
+            new_terms[term.name], increments = term.commit(z1, ctx, prep, value)
+            for k, inc in increments.items():
+                e[k] = e.get(k, 0.0) + inc
+            if value.force is not None:
+                force += value.force
+            q_in += value.heat_in
+            q_out += value.heat_out
         if self.dynamic:
             a1 = np.where(u_mask, 4.0 / dt**2 * (z1 - state.z - dt * state.v) - state.a, 0.0)
             v1 = np.where(u_mask, state.v + 0.5 * dt * (state.a + a1), 0.0)
@@ -234,12 +266,10 @@ class CoupledProblem:
             a1 = np.zeros(body.size)
             v1 = np.where(u_mask, (z1 - state.z) / dt, 0.0)
         reaction = np.where(self._constrained, r, 0.0)
-        boundary_force = np.where(u_mask, f_ext + reaction, 0.0)
-        # the initial state (no step before it) is at rest and unstressed: only its dead loads act
-        prev_force = (state.boundary_force if state.boundary_force is not None
-                      else np.where(u_mask, self.dead_load(state.time_s), 0.0))
+        boundary_force = np.where(u_mask, force + reaction, 0.0)
+        # the initial state (no step before it) is at rest: only the forces of its terms at t_0 act
+        prev_force = state.boundary_force if state.boundary_force is not None else self.initial_force(state)
         du = np.where(u_mask, z1 - state.z, 0.0)
-        e = dict(state.energy) or dict.fromkeys(ENERGY_KEYS, 0.0)
         e["external_work_J"] += 0.5 * float(np.dot(prev_force + boundary_force, du))
         # heat through prescribed temperatures: -T_n r_a on the fixed T dofs (the thermal residual is
         # the heat balance divided by T_n and scaled by -dt)
@@ -247,10 +277,20 @@ class CoupledProblem:
         fixed_heat = -T_n * reaction[body.T_dofs]
         e["heat_in_J"] += dt * q_in + float(fixed_heat[fixed_heat > 0].sum())
         e["heat_out_J"] += dt * q_out - float(fixed_heat[fixed_heat < 0].sum())
-        w = body.weight
-        e["plastic_work_J"] += float(np.dot(w, res.plastic_work))
-        e["dissipated_J"] += float(np.dot(w, res.heat_source))
-        return CoupledState(z1, v1, a1, state.time_s + dt, store, e, boundary_force, reaction, dt)
+        return CoupledState(z1, v1, a1, ctx.t1, state.store, e, boundary_force, reaction, dt, new_terms)
+
+    def initial_force(self, state: CoupledState) -> np.ndarray:
+        """(N,) forces the terms apply to the body's u dofs in ``state`` at its time (the dead loads at t_0)."""
+        ctx = self.context(state, 1.0)
+        ctx = replace(ctx, t1=state.time_s)
+        out = np.zeros(self.body.size)
+        for term in self.terms:
+            if term.name in ("body", "inertia"):
+                continue
+            value = term.evaluate(state.z, ctx, term.begin_step(ctx))
+            if value.force is not None:
+                out += value.force
+        return np.where(self._u_mask, out, 0.0)
 
     @property
     def n_free(self) -> int:
@@ -260,9 +300,9 @@ class CoupledProblem:
     @property
     def linear_solver_name(self) -> str:
         """The solver that factorises this problem's tangent ("superlu" or "pardiso" for "direct")."""
-        solver = self.solver or direct_solver(None, symmetric=True, definite=False)
+        solver = self.solver or direct_solver(None, symmetric=self.symmetric, definite=False)
         if solver.name == "direct":
-            return direct_solver(self.n_free, symmetric=True, definite=False).name
+            return direct_solver(self.n_free, symmetric=self.symmetric, definite=False).name
         return solver.name
 
     def initial_acceleration(self, state: CoupledState) -> np.ndarray:
@@ -272,7 +312,7 @@ class CoupledProblem:
             return np.zeros(body.size)
         terms = body.evaluate(state.store, state.z, 1.0, None, tangent=False)
         rhs = np.zeros(body.size)
-        rhs[body.u_dofs] = self.dead_load(state.time_s)[body.u_dofs] - terms.residual[body.u_dofs]
+        rhs[body.u_dofs] = self.initial_force(state)[body.u_dofs] - terms.residual[body.u_dofs]
         idx = np.flatnonzero(self._u_mask & ~self._constrained)
         a = np.zeros(body.size)
         if idx.size and np.abs(rhs[idx]).max() > 0.0:
@@ -280,10 +320,49 @@ class CoupledProblem:
             a[idx] = sp.linalg.spsolve(m, rhs[idx])
         return a
 
+    # -- checkpoints ---------------------------------------------------------------------
+    def checkpoint(self, state: CoupledState) -> dict[str, Any]:
+        """Everything a restart needs from ``state``: dofs, rates, energies, every material-point
+        field and every term's state (named ``term.<term>.<key>``), by construction."""
+        out: dict[str, Any] = {"z": state.z, "v": state.v, "a": state.a, "time_s": float(state.time_s),
+                               "last_dt_s": float(state.last_dt)}
+        for name in state.store.names():
+            out[f"mp.{name}"] = state.store[name]
+        for k, v in state.energy.items():
+            out[f"energy.{k}"] = float(v)
+        if state.boundary_force is not None:
+            out["boundary_force"] = state.boundary_force
+            out["reaction"] = state.reaction
+        for tname, ts in (state.terms or self.initial_term_states()).items():
+            for k, v in ts.items():
+                out[f"term.{tname}.{k}"] = v
+        return out
 
-def _embed(thermal: sp.spmatrix, body: CoupledBody) -> sp.csr_matrix:
-    """A nodal (n, n) matrix placed on the T dofs of the coupled system (N, N)."""
-    coo = thermal.tocoo()
-    t = body.T_dofs
-    return sp.csr_matrix((coo.data, (t[coo.row], t[coo.col])), shape=(body.size, body.size))
+    def restore(self, saved: dict[str, Any], template: CoupledState, what: str) -> CoupledState:
+        """The state a :meth:`checkpoint` describes, checked against a fresh ``template`` state
+        (the same fields and shapes); :class:`InputError` naming ``what`` when they differ."""
 
+        def array(name: str, like: np.ndarray) -> np.ndarray:
+            a = saved.get(name)
+            if not isinstance(a, np.ndarray) or a.shape != np.shape(like) or not np.all(np.isfinite(a)):
+                raise InputError(f"{what}: {name} is missing or not {np.shape(like)} finite values: run without "
+                                 "--restart")
+            return np.array(a, dtype=float)
+
+        store = FieldStore(template.store.count)
+        for name in template.store.names():
+            store.add(name, array(f"mp.{name}", template.store[name]))
+        terms: dict[str, TermState] = {}
+        for tname, ts in self.initial_term_states().items():
+            terms[tname] = {k: (array(f"term.{tname}.{k}", v) if isinstance(v, np.ndarray)
+                                else float(saved.get(f"term.{tname}.{k}", v))) for k, v in ts.items()}
+        energy = {k: float(saved.get(f"energy.{k}", 0.0)) for k in ENERGY_KEYS}
+        for k, v in saved.items():
+            if k.startswith("energy."):
+                energy[k[len("energy."):]] = float(v)
+        st = CoupledState(array("z", template.z), array("v", template.v), array("a", template.a),
+                          float(saved["time_s"]), store, energy, last_dt=float(saved["last_dt_s"]), terms=terms)
+        if "boundary_force" in saved:
+            st.boundary_force = array("boundary_force", template.z)
+            st.reaction = array("reaction", template.z)
+        return st

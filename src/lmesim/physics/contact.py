@@ -1,0 +1,147 @@
+"""Unilateral, frictionless contact of the body's nodes with a rigid plane (thesis sections 4.3, 5.2).
+
+The plane passes through ``p(t) = p_0 + d(t) n`` with unit normal ``n`` pointing from the
+plane into the half-space the body may occupy; ``d(t)`` (m) moves it along its normal. The
+gap of a candidate node is (eq. 4.1) ``g_a = (x_a - p) . n`` with ``x_a = X_a + u_a`` (the
+nodal coefficient is the field value on a flat face of the hull: property 3.1); ``g < 0`` is
+a penetration. Per node, with a stiffness ``k_a`` (N/m) and a multiplier ``lambda_a`` (N,
+zero for the pure penalty), the potential is
+
+``psi_a = (<lambda_a - k_a g_a>^2 - lambda_a^2) / (2 k_a)``,  ``<x> = max(x, 0)``,
+
+the penalty ``1/2 k <-g>^2`` of eqs (5.4)/(5.11) when ``lambda = 0``. Its force on the body
+is ``f_a n`` with the contact force ``f_a = <lambda_a - k_a g_a>`` (N), its tangent
+``k_a n n^T`` while active. A node is active when ``lambda_a - k_a g_a >= 0``: a node touching
+at zero gap has stiffness, so a first tangent at rest is not singular. Sliding along the
+plane is free (frictionless).
+
+Stiffness, in the thesis's two forms:
+
+* ``nodal`` (eq. 4.2): ``k_a = C E`` with C in metres and E the Young modulus. The thesis's
+  axisymmetric nodal forces are per radian; lmesim's are the whole ring's, so in
+  axisymmetry ``k_a = 2 pi C E`` (the same penetration as the thesis under the same load);
+* ``surface`` (eqs 5.10-5.11): ``k_a = k_S S_a`` with ``k_S`` a stiffness per unit area
+  (N/m^3) and ``S_a`` the nodal equivalent surface (whole ring, from the boundary basis).
+
+The augmented Lagrangian adds Uzawa updates ``lambda <- <lambda - k g>`` after Newton has
+converged within the step, until the largest penetration is below a tolerance (m). SI units.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from lmesim.physics.terms import StepContext, Term, TermState, TermValue
+
+PENALTY, AUGMENTED = "penalty", "augmented_lagrangian"
+
+
+@dataclass
+class RigidPlane:
+    """A rigid plane: a point (d,) m, a unit normal (d,) into the body's side, a motion d(t) m along it."""
+
+    point: np.ndarray
+    normal: np.ndarray
+    motion: Callable[[float], float] | None = None
+
+    def position(self, t: float) -> np.ndarray:
+        """A point of the plane at time t (s), m."""
+        return self.point + (float(self.motion(t)) if self.motion is not None else 0.0) * self.normal
+
+
+class PlaneContact(Term):
+    """Contact of candidate nodes with a :class:`RigidPlane` (see the module docstring).
+
+    Parameters
+    ----------
+    name : the contact's name (its term is ``contact:<name>``)
+    plane : the rigid plane
+    nodes : (k,) candidate node indices
+    reference : (k, d) their reference positions X, m
+    u_dofs : (k, d) their displacement dofs
+    stiffness : (k,) penalty stiffness per node, N/m
+    surface : (k,) nodal equivalent surfaces S_a, m^2 (for the pressure output)
+    method : "penalty" or "augmented_lagrangian"
+    tolerance : largest penetration the augmented Lagrangian accepts, m
+    max_updates : Uzawa updates per step before the step fails
+    """
+
+    def __init__(self, name: str, plane: RigidPlane, nodes: np.ndarray, reference: np.ndarray, u_dofs: np.ndarray,
+                 stiffness: np.ndarray, surface: np.ndarray, method: str = PENALTY, tolerance: float = 0.0,
+                 max_updates: int = 50):
+        self.label = name
+        self.name = f"contact:{name}"
+        self.plane = plane
+        self.nodes = np.asarray(nodes, dtype=np.int64)
+        self.reference = np.asarray(reference, dtype=float)
+        self.u_dofs = np.asarray(u_dofs, dtype=np.int64)
+        self.stiffness = np.asarray(stiffness, dtype=float)
+        self.surface = np.asarray(surface, dtype=float)
+        self.method = method
+        self.tolerance = float(tolerance)
+        self.max_updates = int(max_updates)
+        k, d = self.u_dofs.shape
+        self._rows = np.repeat(self.u_dofs, d, axis=1).ravel()  # (k d d,) node-local blocks k n n^T
+        self._cols = np.tile(self.u_dofs, (1, d)).ravel()
+        self._nn = np.outer(plane.normal, plane.normal).ravel()  # (d d,)
+
+    @property
+    def count(self) -> int:
+        return int(self.nodes.size)
+
+    def structure(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._rows, self._cols
+
+    def initial_state(self) -> TermState:
+        k = self.count
+        return {"multiplier_N": np.zeros(k), "gap_m": np.zeros(k), "force_N": np.zeros(k)}
+
+    def gaps(self, z: np.ndarray, t: float) -> np.ndarray:
+        """(k,) gaps (x_a - p(t)) . n, m (negative: penetration)."""
+        x = self.reference + z[self.u_dofs]
+        return (x - self.plane.position(t)) @ self.plane.normal
+
+    def begin_step(self, ctx: StepContext) -> dict[str, np.ndarray]:
+        lam = np.array(ctx.state[self.name]["multiplier_N"], dtype=float) if self.method == AUGMENTED \
+            else np.zeros(self.count)
+        return {"multiplier": lam, "updates": 0}
+
+    def evaluate(self, z: np.ndarray, ctx: StepContext, prep: dict) -> TermValue:
+        g = self.gaps(z, ctx.t1)
+        lam, k = prep["multiplier"], self.stiffness
+        trial = lam - k * g
+        active = trial >= 0.0
+        f = np.where(active, trial, 0.0)  # (k,) contact forces, N
+        energy = float(np.sum((f**2 - lam**2) / (2.0 * k)))
+        force = np.zeros(z.size)
+        force[self.u_dofs] = f[:, None] * self.plane.normal[None, :]
+        return TermValue(energy, -force, force=force, force_scale=float(f.max(initial=0.0)),
+                         extra={"gap": g, "active": active, "force": f})
+
+    def tangent_data(self, z, ctx, prep, value: TermValue) -> np.ndarray:
+        k_active = np.where(value.extra["active"], self.stiffness, 0.0)
+        return (k_active[:, None] * self._nn[None, :]).ravel()
+
+    def augment(self, z, ctx, prep, value: TermValue) -> bool:
+        if self.method != AUGMENTED:
+            return True
+        g = value.extra["gap"]
+        if float(np.max(-g, initial=0.0)) <= self.tolerance:
+            return True
+        prep["multiplier"] = value.extra["force"].copy()  # <lambda - k g>
+        prep["updates"] += 1
+        return False
+
+    def commit(self, z, ctx, prep, value: TermValue) -> tuple[TermState, dict[str, float]]:
+        f = value.extra["force"]
+        return {"multiplier_N": f.copy() if self.method == AUGMENTED else np.zeros(self.count),
+                "gap_m": value.extra["gap"].copy(), "force_N": f.copy()}, {}
+
+    def holds(self, mode: np.ndarray) -> bool:
+        """Whether the plane stops a rigid motion ``mode`` (N,): a candidate node moves along the normal."""
+        along = mode[self.u_dofs] @ self.plane.normal
+        scale = float(np.abs(mode).max(initial=0.0))
+        return scale > 0.0 and float(np.abs(along).max(initial=0.0)) > 1e-12 * scale
