@@ -19,6 +19,7 @@ import numpy as np
 from lmesim.analyses.base import Step, register
 from lmesim.analyses.checkpointkeys import CHECKPOINT
 from lmesim.analyses.common import BASIS, GEOMETRY, PROBE, REGION
+from lmesim.analyses.contact_keys import CONTACT_PLANE, ContactSpec, check_contact, contact_term
 from lmesim.analyses.material_keys import MATERIAL
 from lmesim.analyses.material_point import build_material
 from lmesim.analyses.solver_keys import DIRECT_DOC, linear_solver_choice
@@ -61,6 +62,7 @@ COUPLED_BCS = {
                      "force_N": Key(_VALUE, None, "total force on the platen along component, N (axisymmetric: "
                                     "whole ring; planar 2D: per metre of depth)"),
                      "displacement_m": Key(_VALUE, None, "platen displacement along component, m")},
+    "contact_plane": CONTACT_PLANE,
     **THERMAL_BCS,
 }
 
@@ -199,6 +201,7 @@ class Thermomechanical(CoupledOutputs):
         n = disc.n_nodes
         self.constraints = Constraints(n * stride)
         self._fluxes, self._convection, self._tractions, self._platens = [], [], [], []
+        self._contacts: list[ContactSpec] = []
         prescribed: list[tuple[str, np.ndarray, int]] = []  # (where, nodes, component) of displacements
         self._platen_checks: list[tuple[str, str, np.ndarray, int]] = []
         fixed_u = np.zeros((n, d), dtype=bool)
@@ -234,6 +237,8 @@ class Thermomechanical(CoupledOutputs):
             elif kind == "heat_flux":
                 self._fluxes.append(BoundaryFlux(self.regions(bc, False), time_value(bc["value_W_m2"], where,
                                                                                      case.src)))
+            elif kind == "contact_plane":
+                self._contacts.append(check_contact(self, bc, {c.bc["name"] for c in self._contacts}))
             elif kind == "convection":
                 self._convection.append(Convection(self.regions(bc, False), bc["h_W_m2K"],
                                                    time_value(bc["air_temperature_K"], where, case.src)))
@@ -266,10 +271,11 @@ class Thermomechanical(CoupledOutputs):
         for name, mode in rigid_modes(disc.nodes, disc.kind).items():
             r = np.zeros(disc.n_nodes * stride)
             r[(np.arange(disc.n_nodes)[:, None] * stride + np.arange(d)).ravel()] = mode
-            if not self.constraints.holds(r):
+            if not self.constraints.holds(r) and not any(
+                    c.holds(np.reshape(mode, (disc.n_nodes, d))) for c in self._contacts):
                 raise self.case.error(f"[[bc]]: the displacement conditions leave {name} free in a quasi-static "
-                                      "run (the stiffness is singular): add a displacement condition or a platen "
-                                      "driven by a displacement that holds it")
+                                      "run (the stiffness is singular): add a displacement condition, a contact "
+                                      "plane or a platen driven by a displacement that holds it")
 
     def _platen(self, bc: dict, tied: np.ndarray, stride: int) -> None:
         nodes_in, i, drive, value = self.platen_condition(bc, {name for name, _ in self._platens})
@@ -290,6 +296,8 @@ class Thermomechanical(CoupledOutputs):
         mass = None
         if dyn["mode"] == "dynamic":
             mass = self.body.mass_matrix(self.material.density_kg_m3, lumped=dyn["mass"] == "lumped")
+            if self._contacts:
+                mass = massless_contact(mass, self.body, self._contacts)
         s = case["solver"]
         settings = NewtonSettings(tol=s["newton_tol"], max_iterations=s["max_iterations"],
                                   line_search=s["line_search"])
@@ -312,6 +320,7 @@ class Thermomechanical(CoupledOutputs):
             bnd = self.disc.boundary
             terms.append(BoundaryHeat(self.bb.boundary.matrix(), bnd.qweight, bnd.qx, body.T_dofs, self._fluxes,
                                       self._convection))
+        terms += [contact_term(self, spec) for spec in self._contacts]
         return terms
 
     def _dead_load(self, t: float) -> np.ndarray:
@@ -397,6 +406,29 @@ class Thermomechanical(CoupledOutputs):
             raise SolverError(f"at t = {acc.state.time_s:.6g} s the material point at X = ("
                               f"{', '.join(f'{v:.4g}' for v in x)}) m reached {hot:.1f} K, at or above the "
                               f"melting temperature {melt:g} K: the model does not hold there")
+
+
+def massless_contact(mass, body: CoupledBody, contacts: list[ContactSpec]):
+    """The mass matrix with no mass on the normal motion of contact candidates (Khenous, Laborde &
+    Renard 2008): with mass there, Newmark's trapezoidal rule makes every impact of a node
+    perfectly elastic, the node bounces off the plane and re-enters it, and energy is lost and
+    made at each change of the active set (the Taylor bar's impact face bounced 49 um in one
+    step and its energy balance missed by 7 % after 5 us). ``M' = P M P`` with ``P`` removing
+    the candidates' displacement along each plane's normal; the candidates' normal motion is
+    quasi-static and the contact force has no inertia to fight."""
+    import scipy.sparse as sp
+
+    proj = sp.identity(body.size, format="lil")
+    for spec in contacts:
+        n = spec.plane.normal
+        for a in spec.nodes:
+            dofs = body.u_dofs[a]
+            block = np.eye(n.size) - np.outer(n, n)
+            for i, di in enumerate(dofs):
+                for j, dj in enumerate(dofs):
+                    proj[di, dj] = block[i, j]
+    proj = proj.tocsr()
+    return (proj.T @ mass @ proj).tocsr()
 
 
 def _at(value: Any, t: float) -> float:

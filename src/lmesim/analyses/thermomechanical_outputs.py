@@ -136,7 +136,40 @@ class CoupledOutputs(MeshAnalysis):
         return (["step", "dt_s", "newton_iterations", "step_cuts", "residual_mechanical", "residual_thermal",
                  "T_max_K", "T_min_K", "eq_plastic_strain_max", "von_mises_max_Pa", *ENERGY_COLUMNS]
                 + [f"u_{c}_m:{p}" for p in probes for c in comps] + [f"T_K:{p}" for p in probes]
-                + [f"{q}:{n}" for n in platens for q in ("platen_u_m", "platen_force_N")])
+                + [f"{q}:{n}" for n in platens for q in ("platen_u_m", "platen_force_N")]
+                + self._contact_columns())
+
+    def _contact_terms(self) -> list:
+        from lmesim.physics.contact import PlaneContact
+
+        return [t for t in self.problem.terms if isinstance(t, PlaneContact)]
+
+    def _contact_columns(self) -> list[str]:
+        cols = []
+        for term in self._contact_terms():
+            n = term.label
+            cols += [f"contact_force_N:{n}", f"penetration_m:{n}", f"contact_nodes:{n}"]
+            if self._contact_history_nodes(term):
+                cols += [f"{q}:{n}:{j}" for j in range(term.count) for q in ("contact_gap_m", "contact_force_N")]
+        return cols
+
+    def _contact_history_nodes(self, term) -> bool:
+        from lmesim.analyses.contact_keys import MAX_HISTORY_NODES
+
+        bc = next(b for b in self.case.bcs if b["type"] == "contact_plane" and b["name"] == term.label)
+        return bool(bc["history_nodes"]) and term.count <= MAX_HISTORY_NODES
+
+    def _contact_values(self, st: CoupledState) -> list[float]:
+        row: list[float] = []
+        for term in self._contact_terms():
+            ts = (st.terms or self.problem.initial_term_states())[term.name]
+            g, f = ts["gap_m"], ts["force_N"]
+            if not st.terms:  # the initial state: its gaps from the dofs
+                g = term.gaps(st.z, st.time_s)
+            row += [float(f.sum()), float(np.max(-g, initial=0.0)), float(np.count_nonzero(f > 0.0))]
+            if self._contact_history_nodes(term):
+                row += np.column_stack([g, f]).ravel().tolist()
+        return row
 
     def history_row(self, step: Step) -> list[float]:
         s = step.state
@@ -155,7 +188,7 @@ class CoupledOutputs(MeshAnalysis):
             row += self.probe_sf.interpolate(u).ravel().tolist() + self.probe_sf.interpolate(T).tolist()
         for _name, u, force in self._platen_values(st):
             row += [u, force]
-        return row
+        return row + self._contact_values(st)
 
     def _platen_values(self, st: CoupledState) -> list[tuple[str, float, float]]:
         """(name, displacement m, force N) of each rigid platen in a state."""
@@ -185,6 +218,18 @@ class CoupledOutputs(MeshAnalysis):
         node_data = {"u_m": u_nodes, "T_K": T_nodes, "velocity_m_s": v_nodes}
         for name in ("eq_plastic_strain", "von_mises_Pa", "pressure_Pa", "plastic_power_W_m3"):
             node_data[name] = nodal_average(disc, pv[name])
+        contacts = self._contact_terms()
+        if contacts:
+            states = st.terms or self.problem.initial_term_states()
+            gap = np.full(disc.n_nodes, np.nan)
+            force = np.zeros(disc.n_nodes)
+            pressure = np.zeros(disc.n_nodes)
+            for t in contacts:
+                ts = states[t.name]
+                gap[t.nodes] = np.fmin(gap[t.nodes], ts["gap_m"] if st.terms else t.gaps(st.z, st.time_s))
+                force[t.nodes] += ts["force_N"]
+                pressure[t.nodes] += np.divide(ts["force_N"], t.surface, out=np.zeros(t.count), where=t.surface > 0)
+            node_data.update(contact_gap_m=gap, contact_force_N=force, contact_pressure_Pa=pressure)
         point_data = {k: v for k, v in pv.items()}
         point_data["reference_position_m"] = disc.points.x
         point_data["weight_m3"] = disc.points.weight
@@ -214,6 +259,17 @@ class CoupledOutputs(MeshAnalysis):
         for name, u, force in self._platen_values(st):
             out[f"platen_u_m:{name}"] = u
             out[f"platen_force_N:{name}"] = force
+        contacts = self._contact_terms()
+        if contacts:
+            states = st.terms or self.problem.initial_term_states()
+            worst = [float(states[t.name]["max_penetration_m"]) for t in contacts]
+            forces = [float(states[t.name]["force_N"].sum()) for t in contacts]
+            out["max_penetration_m"] = max(worst)
+            out["contact_force_N"] = float(sum(forces))
+            for t, w, f in zip(contacts, worst, forces, strict=True):
+                out[f"max_penetration_m:{t.label}"] = w
+                out[f"contact_force_N:{t.label}"] = f
+                out[f"penetration_m:{t.label}"] = float(np.max(-states[t.name]["gap_m"], initial=0.0))
         return out
 
     def _impact_face(self) -> np.ndarray:

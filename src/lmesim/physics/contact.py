@@ -97,7 +97,8 @@ class PlaneContact(Term):
 
     def initial_state(self) -> TermState:
         k = self.count
-        return {"multiplier_N": np.zeros(k), "gap_m": np.zeros(k), "force_N": np.zeros(k)}
+        return {"multiplier_N": np.zeros(k), "gap_m": np.zeros(k), "force_N": np.zeros(k),
+                "max_penetration_m": 0.0}
 
     def gaps(self, z: np.ndarray, t: float) -> np.ndarray:
         """(k,) gaps (x_a - p(t)) . n, m (negative: penetration)."""
@@ -118,7 +119,9 @@ class PlaneContact(Term):
         energy = float(np.sum((f**2 - lam**2) / (2.0 * k)))
         force = np.zeros(z.size)
         force[self.u_dofs] = f[:, None] * self.plane.normal[None, :]
-        return TermValue(energy, -force, force=force, force_scale=float(f.max(initial=0.0)),
+        # no ``force`` for the trapezoidal work: a node that leaves the plane within a step would be
+        # credited with its force over the whole step's motion; the contact work is exact in commit()
+        return TermValue(energy, -force, force_scale=float(f.max(initial=0.0)),
                          extra={"gap": g, "active": active, "force": f})
 
     def tangent_data(self, z, ctx, prep, value: TermValue) -> np.ndarray:
@@ -136,12 +139,15 @@ class PlaneContact(Term):
         return False
 
     def commit(self, z, ctx, prep, value: TermValue) -> tuple[TermState, dict[str, float]]:
-        f = value.extra["force"]
+        f, g = value.extra["force"], value.extra["gap"]
+        before = ctx.state[self.name]
+        worst = max(float(before.get("max_penetration_m", 0.0)), float(np.max(-g, initial=0.0)))
+        # work of the plane on the body: minus the change of the stored contact energy f^2 / (2 k)
+        # (exact for the penalty, lambda = 0), plus the work of the plane's own motion (trapezoidal)
+        f0 = before["force_N"]
+        stored = float(np.sum((f**2 - f0**2) / (2.0 * self.stiffness)))
+        moved = float((self.plane.position(ctx.t1) - self.plane.position(ctx.t0)) @ self.plane.normal)
+        work = -stored + 0.5 * float(np.sum(f0 + f)) * moved
         return {"multiplier_N": f.copy() if self.method == AUGMENTED else np.zeros(self.count),
-                "gap_m": value.extra["gap"].copy(), "force_N": f.copy()}, {}
-
-    def holds(self, mode: np.ndarray) -> bool:
-        """Whether the plane stops a rigid motion ``mode`` (N,): a candidate node moves along the normal."""
-        along = mode[self.u_dofs] @ self.plane.normal
-        scale = float(np.abs(mode).max(initial=0.0))
-        return scale > 0.0 and float(np.abs(along).max(initial=0.0)) > 1e-12 * scale
+                "gap_m": g.copy(), "force_N": f.copy(), "max_penetration_m": worst}, \
+            {"external_work_J": work, "contact_work_J": work}

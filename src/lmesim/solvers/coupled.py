@@ -313,7 +313,8 @@ class CoupledProblem:
         terms = body.evaluate(state.store, state.z, 1.0, None, tangent=False)
         rhs = np.zeros(body.size)
         rhs[body.u_dofs] = self.initial_force(state)[body.u_dofs] - terms.residual[body.u_dofs]
-        idx = np.flatnonzero(self._u_mask & ~self._constrained)
+        massive = np.abs(self.mass).sum(axis=1).A1 > 0.0  # contact candidates' normal dofs carry none
+        idx = np.flatnonzero(self._u_mask & ~self._constrained & massive)
         a = np.zeros(body.size)
         if idx.size and np.abs(rhs[idx]).max() > 0.0:
             m = self.mass[idx][:, idx].tocsc()
