@@ -67,20 +67,42 @@ class _SuperLU:
 class DirectSolver:
     """SuperLU with a symmetric minimum-degree ordering (our matrices are structurally symmetric).
 
-    Diagonal pivots are preferred (threshold 0.1): 30 % less fill and a 3-5x faster
-    factorisation than the default COLAMD (docs/performance.md).
+    symmetric : the matrix is symmetric (or nearly so): SuperLU's symmetric mode, diagonal
+        pivots preferred (threshold 0.1): 30 % less fill and a 3-5x faster factorisation
+        than the default COLAMD (docs/performance.md). False: plain threshold partial
+        pivoting (threshold 1, no symmetric mode) on the same ordering of ``A + A^T``, for
+        tangents that are only structurally symmetric. Both are a full LU of the matrix as
+        given: the flag chooses the pivoting, it never symmetrises.
     """
 
     name = "superlu"
 
+    def __init__(self, symmetric: bool = True):
+        self.symmetric = symmetric
+
+    @property
+    def options(self) -> dict:
+        """The keyword arguments of ``scipy.sparse.linalg.splu`` (its ``permc_spec`` apart)."""
+        return superlu_options(self.symmetric)
+
     def factorize(self, matrix: sp.spmatrix) -> Factorization:
-        try:
-            lu = spla.splu(sp.csc_matrix(matrix), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1,
-                           options={"SymmetricMode": True})
-        except RuntimeError as exc:
-            raise SolverError(f"singular system ({exc}); is the body held against rigid motion "
-                              "and is its temperature level fixed?") from None
-        return _SuperLU(lu)
+        return _SuperLU(superlu_factor(sp.csc_matrix(matrix), "MMD_AT_PLUS_A", self.symmetric))
+
+
+def superlu_options(symmetric: bool) -> dict:
+    """splu's pivoting options for a symmetric (diagonal pivots preferred) or an unsymmetric matrix."""
+    if symmetric:
+        return {"diag_pivot_thresh": 0.1, "options": {"SymmetricMode": True}}
+    return {"diag_pivot_thresh": 1.0, "options": {"SymmetricMode": False}}
+
+
+def superlu_factor(matrix: sp.csc_matrix, permc_spec: str, symmetric: bool):
+    """``splu`` with the pivoting of :func:`superlu_options`; a singular matrix is a :class:`SolverError`."""
+    try:
+        return spla.splu(matrix, permc_spec=permc_spec, **superlu_options(symmetric))
+    except RuntimeError as exc:
+        raise SolverError(f"singular system ({exc}); is the body held against rigid motion "
+                          "and is its temperature level fixed?") from None
 
 
 class _Pardiso:
@@ -174,6 +196,180 @@ class PardisoSolver:
         return _Pardiso(handle, a)
 
 
+#: PARDISO's fill-reducing ordering for :class:`PardisoHandle`, ``iparm(2)``: 0 minimum degree,
+#: 2 METIS, 3 parallel (OpenMP) METIS (MKL's default, what pypardiso and :class:`PardisoSolver`
+#: use). On the coupled u-T tangent of 9,802 unknowns minimum degree needs 2,587 Mflop against
+#: 2,915 for either METIS (the same ordering; the parallel one only analyses faster) and
+#: factorises 10-15 % faster (benchmarks/bench_newton_iteration.py, docs/performance.md
+#: "Newton iteration (issue 15)"); its analysis is cheaper too, and it is made once anyway.
+PARDISO_ORDERING = 0
+
+
+def _mkl_pardiso():
+    """``(pardiso, pardisoinit)`` of MKL with untyped pointer arguments (loaded once)."""
+    global _MKL_FUNCTIONS
+    if _MKL_FUNCTIONS is None:
+        import ctypes
+
+        if not pardiso_available():
+            raise SolverError("MKL PARDISO is not available: pip install pypardiso")
+        import pypardiso
+
+        lib = ctypes.CDLL(pypardiso.PyPardisoSolver().libmkl._name)  # its own handle: our argtypes
+        pardiso, init = lib.pardiso, lib.pardisoinit
+        pardiso.argtypes = [ctypes.c_void_p] * 16
+        pardiso.restype = None
+        init.argtypes = [ctypes.c_void_p] * 3
+        init.restype = None
+        _MKL_FUNCTIONS = (pardiso, init)
+    return _MKL_FUNCTIONS
+
+
+_MKL_FUNCTIONS = None
+
+
+def _pardiso_call(pt, mtype, phase, n, a, ia, ja, iparm, b, x) -> int:
+    """One ``pardiso`` call (maxfct = mnum = 1, no user permutation, silent); returns its error code."""
+    import ctypes
+
+    pardiso, _ = _mkl_pardiso()
+    nrhs = 1 if b.ndim == 1 else b.shape[1]
+    ints = (ctypes.c_int32 * 8)(1, 1, mtype, phase, n, nrhs, 0, 0)  # maxfct mnum mtype phase n nrhs msglvl error
+    at = ctypes.addressof(ints)
+    w = ctypes.sizeof(ctypes.c_int32)
+    pardiso(pt.ctypes.data, at, at + w, at + 2 * w, at + 3 * w, at + 4 * w, a.ctypes.data, ia.ctypes.data,
+            ja.ctypes.data, None, at + 5 * w, iparm.ctypes.data, at + 6 * w, b.ctypes.data, x.ctypes.data, at + 7 * w)
+    return int(ints[7])
+
+
+def _pardiso_release(pt, mtype, iparm) -> None:
+    one = np.zeros(1)
+    _pardiso_call(pt, mtype, -1, 0, one, np.zeros(2, np.int32), np.zeros(1, np.int32), iparm, one, one.copy())
+
+
+class PardisoHandle:
+    """MKL PARDISO on one fixed CSR structure: the symbolic analysis (ordering, phase 11) once,
+    then any number of numeric factorisations (phase 22) and solves (phase 33).
+
+    pypardiso's ``factorize`` re-analyses the matrix at every call and its ``solve`` compares
+    the whole matrix with the factorised copy; this calls MKL directly with the structure
+    converted to int32 once (zero-based, ``iparm(35) = 1``).
+
+    Parameters
+    ----------
+    indptr, indices : the CSR structure as PARDISO takes it: columns sorted within each row,
+        every diagonal entry stored and, for the symmetric types, the upper triangle only
+    matrix_type : :data:`PARDISO_SPD`, :data:`PARDISO_SYMMETRIC_INDEFINITE` or :data:`PARDISO_NONSYMMETRIC`
+    ordering : ``iparm(2)``, :data:`PARDISO_ORDERING` by default
+    single : factorise and solve in single precision (``iparm(28) = 1``; half the factor's memory
+        and about 40 % less factorisation time here; the caller refines in double)
+
+    The analysis is made by the first :meth:`factorize` (phase 12), from its values: for the
+    symmetric types it depends on the structure only; for the nonsymmetric type MKL's default
+    matching and scaling (``iparm(11)``, ``iparm(13)``) are computed from those values and
+    reused for later ones, which stays correct (they are a permutation and a scaling) but may
+    pivot worse if the values change a lot: :meth:`analyse` redoes it. The handle holds one
+    factorisation at a time: :attr:`generation` counts them, and the values of the latest
+    are kept for the solves (PARDISO's iterative refinement reads them).
+    """
+
+    def __init__(self, indptr: np.ndarray, indices: np.ndarray, matrix_type: int,
+                 ordering: int | None = None, single: bool = False):
+        n = len(indptr) - 1
+        ia = np.ascontiguousarray(indptr, dtype=np.int32)
+        ja = np.ascontiguousarray(indices, dtype=np.int32)
+        if n < 1 or ia[0] != 0 or ia[-1] != ja.size:
+            raise ValueError("PARDISO needs a non-empty CSR structure")
+        rows = np.repeat(np.arange(n, dtype=np.int32), np.diff(ia))
+        same_row = rows[1:] == rows[:-1]
+        if np.any(ja[1:][same_row] <= ja[:-1][same_row]):
+            raise ValueError("PARDISO needs sorted, unique column indices in every row")
+        if matrix_type != PARDISO_NONSYMMETRIC and np.any(ja < rows):
+            raise ValueError("the symmetric PARDISO types take the upper triangle only")
+        if np.count_nonzero(ja == rows) != n:
+            raise ValueError("PARDISO needs every diagonal entry stored (zeros too)")
+        _, init = _mkl_pardiso()
+        self.n, self.nnz = n, ja.size
+        self.matrix_type = int(matrix_type)
+        self.single = bool(single)
+        self._dtype = np.float32 if single else np.float64
+        self._ia, self._ja = ia, ja
+        self._pt = np.zeros(64, dtype=np.int64)
+        self._iparm = np.zeros(64, dtype=np.int32)
+        import ctypes
+
+        mtype = ctypes.c_int32(self.matrix_type)
+        init(self._pt.ctypes.data, ctypes.addressof(mtype), self._iparm.ctypes.data)
+        self._iparm[0] = 1  # the values below, not the defaults
+        self._iparm[1] = PARDISO_ORDERING if ordering is None else int(ordering)
+        self._iparm[27] = int(self.single)
+        self._iparm[34] = 1  # zero-based ia, ja
+        self._analysed = False
+        self._a: np.ndarray | None = None
+        self.generation = 0
+        self._release = weakref.finalize(self, _pardiso_release, self._pt, self.matrix_type, self._iparm)
+
+    @property
+    def analysed(self) -> bool:
+        return self._analysed
+
+    def iparm(self, i: int) -> int:
+        """``iparm(i)`` (one-based, as MKL's documentation numbers them): e.g. 18, the factor's
+        non-zeros, 19 its Mflop, 14 the perturbed pivots, 22/23 the inertia."""
+        return int(self._iparm[i - 1])
+
+    def analyse(self, data: np.ndarray) -> None:
+        """Redo the symbolic analysis (phase 11) with these values."""
+        self._run(11, self._values(data), None)
+        self._analysed = True
+
+    def factorize(self, data: np.ndarray) -> int:
+        """Numeric factorisation of the values ``data`` (nnz,) in this structure (phase 22; 12 the first
+        time). Returns the new :attr:`generation`.
+
+        Raises :class:`SolverError` when PARDISO fails (a zero pivot of the definite type, memory).
+        """
+        a = self._values(data)
+        self._run(22 if self._analysed else 12, a, None)
+        self._analysed = True
+        self._a = a
+        self.generation += 1
+        return self.generation
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        """Solve with the latest factorisation; rhs (n,) or (n, k), returns float64 of the same shape."""
+        if self._a is None:
+            raise RuntimeError("PardisoHandle.solve before factorize")
+        b = np.asfortranarray(rhs, dtype=self._dtype)
+        if b.shape[0] != self.n:
+            raise ValueError(f"right-hand side of {b.shape[0]} rows for a matrix of {self.n}")
+        x = np.zeros_like(b)
+        self._run(33, self._a, b, x)
+        return np.ascontiguousarray(x, dtype=float)
+
+    def _values(self, data: np.ndarray) -> np.ndarray:
+        a = np.ascontiguousarray(data, dtype=self._dtype)
+        if a.shape != (self.nnz,):
+            raise ValueError(f"{a.shape} values for a structure of {self.nnz} entries")
+        return a
+
+    def _run(self, phase: int, a: np.ndarray, b: np.ndarray | None, x: np.ndarray | None = None) -> None:
+        if b is None:
+            b = x = np.zeros(1, dtype=self._dtype)
+        err = _pardiso_call(self._pt, self.matrix_type, phase, self.n, a, self._ia, self._ja, self._iparm, b, x)
+        if err:
+            if phase != 33:
+                self._a = None
+                self.generation += 1  # a failed factorisation leaves no usable factor
+            raise SolverError(f"singular system (PARDISO error {err} in phase {phase}); is the body held "
+                              "against rigid motion and is its temperature level fixed?")
+
+    def free(self) -> None:
+        """Release MKL's memory now (it is released with the object otherwise)."""
+        self._a = None
+        self._release()
+
+
 #: "direct" uses PARDISO from this many unknowns on: below it SuperLU is faster, PARDISO's
 #: symbolic analysis and call overhead costing more than its factorisation saves (coupled
 #: u-T tangent, benchmarks/bench_coupled.py: 0.016 s against 0.025 s at 960 unknowns, 0.064 s
@@ -207,12 +403,12 @@ def direct_solver(n_unknowns: int | None = None, symmetric: bool = True, definit
     benchmarks/bench_coupled.py), which outweighs the faster factorisation within a few tens of steps.
     """
     if reused:
-        return DirectSolver()
+        return DirectSolver(symmetric=symmetric)
     if n_unknowns is None:
         return _DirectBySize(symmetric, definite)
     if n_unknowns >= PARDISO_MIN_UNKNOWNS and pardiso_available():
         return PardisoSolver(symmetric=symmetric, definite=definite)
-    return DirectSolver()
+    return DirectSolver(symmetric=symmetric)
 
 
 #: Default relative residual ``|A x - b|_2 / |b|_2`` at which the AMG-preconditioned Krylov
@@ -372,7 +568,7 @@ def make_solver(name: str = "auto", n_unknowns: int | None = None, symmetric: bo
     if name == "direct":
         return direct_solver(n_unknowns, symmetric=symmetric, definite=definite, reused=reused)
     if name == "superlu":
-        return DirectSolver()
+        return DirectSolver(symmetric=symmetric)
     if name == "pardiso":
         if not pardiso_available():
             raise ValueError("linear_solver = \"pardiso\" needs MKL PARDISO: pip install pypardiso "

@@ -6,6 +6,13 @@ of the residual, never on the potential. Convergence is judged on the mechanical
 residual (N) and the thermal one (J/K) separately, each relative to its own scale (the
 largest per-point contribution), so that neither dominates; the increments are
 reported too. Every stop has a reason (:class:`NewtonReport`).
+
+The tangent callable of an :class:`Evaluation` returns either the reduced tangent as a scipy
+matrix (scaled, factorised and solved here by :func:`_scaled_solve`: small problems, tests)
+or an already factorised :class:`TangentFactor`, such as the
+:class:`~lmesim.solvers.reduction.ReducedFactor` of a
+:class:`~lmesim.solvers.reduction.ReducedTangent` (the fast path of the coupled solver: fixed
+pattern, symbolic analysis kept), whose ``solve`` Newton calls directly.
 """
 
 from __future__ import annotations
@@ -13,6 +20,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 import scipy.sparse as sp
@@ -40,30 +48,40 @@ class NewtonSettings:
     divergence: float = 1e8
 
 
+class TangentFactor(Protocol):
+    """A factorised reduced tangent: ``solve(rhs, what)`` returns ``x`` with ``K x = rhs`` (nq,),
+    unscaled in and out, and checks its own residual, raising
+    :class:`~lmesim.core.errors.SolverError` (naming ``what``) when it fails."""
+
+    def solve(self, rhs: np.ndarray, what: str = ...) -> np.ndarray:
+        ...
+
+
 @dataclass
 class Evaluation:
     """What the problem returns at a trial point q.
 
     residual : (nq,) reduced residual; tangent : a callable building the (nq, nq) reduced
-    tangent, called at most once (:attr:`matrix`) and only for accepted iterates, so that
-    rejected line-search trials cost a residual only; mech, heat : (nq,) boolean masks of
+    tangent (a scipy matrix) or its factorisation (a :class:`TangentFactor`), called at most
+    once (:attr:`matrix`) and only for accepted iterates, so that rejected line-search trials
+    cost a residual only; mech, heat : (nq,) boolean masks of
     the mechanical and thermal unknowns;
     force_scale, heat_scale : the scales of the two residuals (N, J/K); payload : anything
     the caller wants back for the converged point
     """
 
     residual: np.ndarray
-    tangent: Callable[[], sp.spmatrix]
+    tangent: Callable[[], sp.spmatrix | TangentFactor]
     mech: np.ndarray
     heat: np.ndarray
     force_scale: float
     heat_scale: float
     payload: object = None
-    _matrix: sp.spmatrix | None = None
+    _matrix: sp.spmatrix | TangentFactor | None = None
 
     @property
-    def matrix(self) -> sp.spmatrix:
-        """The reduced tangent (nq, nq), built on first use."""
+    def matrix(self) -> sp.spmatrix | TangentFactor:
+        """The reduced tangent (nq, nq) or its factorisation, built on first use."""
         if self._matrix is None:
             self._matrix = self.tangent()
         return self._matrix
@@ -108,14 +126,19 @@ class NewtonFailure(SolverError):
 
 def newton(evaluate: Callable[[np.ndarray], Evaluation], q0: np.ndarray,
            settings: NewtonSettings | None = None, solver: LinearSolver | None = None,
-           what: str = "coupled step") -> tuple[np.ndarray, Evaluation, NewtonReport]:
+           what: str = "coupled step", symmetric: bool = True) -> tuple[np.ndarray, Evaluation, NewtonReport]:
     """Solve ``R(q) = 0`` from q0; ``evaluate(q)`` returns an :class:`Evaluation`.
+
+    solver : factorises the tangents returned as scipy matrices (default: the direct solver
+        chosen by size, symmetric indefinite when ``symmetric``, unsymmetric otherwise); a
+        tangent returned as a :class:`TangentFactor` is solved by itself
+    symmetric : the tangents are symmetric (only used for the default solver)
 
     Returns (q, evaluation at q, report). Raises :class:`NewtonFailure` with the report
     when it does not converge (diverged, stalled, constitutive failure or a failed solve).
     """
     s = settings or NewtonSettings()
-    solver = solver or direct_solver(None, symmetric=True, definite=False)
+    solver = solver or direct_solver(None, symmetric=symmetric, definite=False)
     report = NewtonReport(STALLED, 0)
     q = np.array(q0, dtype=float)
     try:
@@ -136,7 +159,7 @@ def newton(evaluate: Callable[[np.ndarray], Evaluation], q0: np.ndarray,
             report.worst = _worst(ev)
             raise NewtonFailure(report)
         try:
-            dq = _scaled_solve(solver, ev.matrix, -ev.residual, what)
+            dq = _direction(solver, ev.matrix, -ev.residual, what)
         except SolverError as exc:
             report.reason, report.message = LINEAR, f"{what}: {exc}"
             report.worst = _worst(ev)
@@ -162,12 +185,23 @@ def newton(evaluate: Callable[[np.ndarray], Evaluation], q0: np.ndarray,
     raise NewtonFailure(report)
 
 
+def _direction(solver: LinearSolver, tangent: sp.spmatrix | TangentFactor, rhs: np.ndarray,
+               what: str) -> np.ndarray:
+    """The Newton increment: a factorised tangent solves itself, a matrix goes through :func:`_scaled_solve`."""
+    if sp.issparse(tangent):
+        return _scaled_solve(solver, tangent, rhs, what)
+    return tangent.solve(rhs, what=what)
+
+
 def _scaled_solve(solver: LinearSolver, matrix: sp.spmatrix, rhs: np.ndarray, what: str) -> np.ndarray:
     """Solve with the symmetric diagonal scaling ``S K S``, ``S = |diag K|^-1/2``.
 
     The u-u entries (N/m, ~E h) and the T-T ones (J/K^2, ~rho c V / T) differ by ten orders of
     magnitude: unscaled, SuperLU's threshold pivoting refuses the small thermal diagonal and
     fills in (235 s to factorise 1e4 coupled unknowns); scaled, every diagonal entry is +-1.
+    ``S K S y = S b`` with ``x = S y`` is exact for an unsymmetric ``K`` too: the scaling
+    changes the pivoting, not the solution (the solver's own symmetry flag decides whether
+    only a triangle is read).
     """
     d = np.abs(matrix.diagonal())
     scale = 1.0 / np.sqrt(np.where(d > 0.0, d, 1.0))
