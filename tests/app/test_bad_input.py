@@ -441,8 +441,8 @@ add("bc_not_array_of_tables", "bc = 3\n" + STEADY[: STEADY.index("[[bc]]")], "bc
 add("bc_type_list", sub("transient", 'type = "temperature"', 'type = ["temperature"]'), "type")
 add("bc_region_with_no_node", sub("transient", 'region = "x_min"', "region = {box = [[10.0, 10.0], [11.0, 11.0]]}"),
     "region", "no node")
-add("bc_region_with_no_facet", sub("elastic", 'region = "x_max"', "region = {box = [[0.29, 0.04], [0.31, 0.06]]}"),
-    "region", "no boundary facet")
+add("bc_region_with_no_facet", sub("elastic", 'region = "x_max"', "region = {box = [[0.29, 0.048], [0.31, 0.052]]}"),
+    "region", "no boundary quadrature point")
 add("bc_region_unknown", sub("transient", 'region = "x_min"', 'region = "left"'), "region", "left")
 add("bc_region_z_in_2d", sub("transient", 'region = "x_min"', 'region = "z_min"'), "region", "z_min")
 add("bc_region_number", sub("transient", 'region = "x_min"', "region = 3"), "region")

@@ -108,6 +108,10 @@ class Analysis:
         """One line for ``lmesim check``."""
         return self.name
 
+    def condition_report(self) -> list[str]:
+        """Lines about the resolved [[bc]] regions for ``lmesim check -v`` (nodes, boundary area); after prepare."""
+        return []
+
     # -- computation ---------------------------------------------------------------------
     @property
     def total_steps(self) -> int:

@@ -280,12 +280,42 @@ class MeshAnalysis(Analysis):
         except InputError as exc:
             raise self.case.error(f"{bc['where']}: {exc}") from None
         if not mask.any():
-            what = "node" if nodal else "boundary facet"
+            what = "node" if nodal else ("boundary quadrature point (a boundary load takes the boundary's quadrature "
+                                         "points inside its region)")
             raise self.case.error(f"{bc['where']}: region {bc['region']!r} contains no {what}")
         if not nodal and float(self.disc.boundary.qweight[mask].sum()) <= 0.0:
             raise self.case.error(f"{bc['where']}: region {bc['region']!r} lies on the axis r = 0, where a boundary "
                                   "load has no area (it would be lost): choose another region")
         return mask
+
+    def condition_report(self) -> list[str]:
+        """One line per [[bc]]: its type and region, the nodes in the region and the boundary area in it.
+
+        The nodes are what a nodal condition acts on; the area is that of the boundary
+        quadrature points in the region, what a boundary load acts on (m^2; axisymmetric:
+        the full turn; planar 2D: per metre of depth), so boxes that split a face add up to
+        the face (docs/cases.md).
+        """
+        disc = self.disc
+        bnd = disc.boundary
+        note = "full turn; " if disc.kind == "axisymmetric" else ("per m of depth; " if disc.dim == 2 else "")
+        lines = []
+        for bc in self.case.bcs:
+            if "region" not in bc:
+                continue
+            try:
+                nodes_in = node_mask(disc, bc["region"])
+                points = boundary_point_mask(disc, bc["region"])
+            except InputError:
+                continue
+            area = float(bnd.qweight[points].sum())
+            n_facets = np.unique(bnd.qfacet[points]).size
+            region = bc["region"] if isinstance(bc["region"], str) else f"box {bc['region']['box']}"
+            boundary = (f"{int(points.sum())} end point(s)" if disc.dim == 1 else
+                        f"{area:.6g} m^2 ({note}{int(points.sum())} quadrature point(s) on {n_facets} facet(s))")
+            lines.append(f"{bc['where']} {bc['type']} on {region}: {int(nodes_in.sum())} node(s); "
+                         f"boundary in the region: {boundary}")
+        return lines
 
     def on_axis(self, nodes_in: np.ndarray) -> np.ndarray:
         """Nodes of the mask that lie on the axis r = 0 (within 1e-9 of the body size)."""

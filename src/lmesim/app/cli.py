@@ -43,6 +43,9 @@ def _parser() -> argparse.ArgumentParser:
                      help="continue the run in --out from its newest checkpoint (same case, same lmesim version)")
     chk = sub.add_parser("check", help="validate a case file without running it")
     chk.add_argument("case")
+    for cmd in (run, chk):  # also after the command (lmesim check -v CASE); SUPPRESS keeps a -v given before it
+        cmd.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
+                         help="debug logging; check: what each [[bc]] acts on (nodes, boundary area)")
     sub.add_parser("cases", help="list the shipped examples")
     sub.add_parser("materials", help="list the shipped material presets (docs/materials.md)")
     return p
@@ -83,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(args: argparse.Namespace) -> int:
     from lmesim.app.examples import resolve, shipped_cases
-    from lmesim.app.runner import INPUT_ERRORS, check_case, describe, run_case
+    from lmesim.app.runner import INPUT_ERRORS, check_analysis, describe, run_case
 
     if args.command == "materials":
         from lmesim.materials.presets import PRESETS
@@ -100,8 +103,11 @@ def _main(args: argparse.Namespace) -> int:
     try:
         path = resolve(args.case)  # a str: a name may mean a shipped example
         if args.command == "check":
-            case = check_case(path)
-            _write_out(f"{path}: ok ({describe(case)})\n")
+            analysis = check_analysis(path)
+            _write_out(f"{path}: ok ({describe(analysis.case)})\n")
+            if args.verbose:  # what each [[bc]] acts on: a box that misses part of a face shows here
+                for line in analysis.condition_report():
+                    _write_out(f"  {line}\n")
             return EXIT_OK
         log.debug("running %s into %s", path, args.out)
         summary = run_case(path, args.out, progress=not args.no_progress, restart=args.restart, plot_process=True)

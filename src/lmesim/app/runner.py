@@ -407,10 +407,14 @@ def check_case(path: str | Path, overrides: dict | None = None) -> Case:
     The geometry, the basis at the material points, probes and nodes, and the regions
     are built, so that ``lmesim check`` rejects every input that ``lmesim run`` would.
     """
+    return check_analysis(path, overrides).case
+
+
+def check_analysis(path: str | Path, overrides: dict | None = None) -> Analysis:
+    """:func:`check_case`, returning the prepared analysis (``lmesim check -v`` reports its conditions)."""
     kernel_choice()
     case = load_case(resolve(path), overrides)
-    prepare(case)
-    return case
+    return prepare(case)
 
 
 def describe(case: Case) -> str:
