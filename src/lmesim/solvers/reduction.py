@@ -299,8 +299,8 @@ class ReducedTangent:
     def factorize_matrix(self, matrix: sp.spmatrix) -> ReducedFactor:
         """:meth:`factorize` of a scipy matrix, which must have exactly this structure."""
         m = sp.csr_matrix(matrix)
-        if m.shape != (self.n_full, self.n_full) or not m.has_sorted_indices:
-            m.sort_indices()
+        if not m.has_sorted_indices:
+            m = m.sorted_indices()
         same = (m.shape == (self.n_full, self.n_full) and m.indices.size == self.nnz_full
                 and np.array_equal(m.indptr, self._indptr) and np.array_equal(m.indices, self._indices))
         if not same:
