@@ -36,7 +36,7 @@ from lmesim.analyses.base import Analysis, Step
 from lmesim.app.examples import resolve
 from lmesim.core.case import Case
 from lmesim.core.errors import InputError, RunInterrupted, SolverError
-from lmesim.core.jit import kernel_choice
+from lmesim.core.jit import kernel_choice, record_kernels
 from lmesim.io.case import build_analysis, load_case, read_toml
 from lmesim.io.checkpoint import (
     Checkpoint,
@@ -190,8 +190,9 @@ def prepare(case: Case, build_basis: bool = True) -> Analysis:
     """The analysis of a validated case, prepared (InputError on bad input; nothing written)."""
     started = time.perf_counter()
     analysis = build_analysis(case)
-    analysis.check()
-    analysis.prepare(build_basis)
+    with record_kernels(analysis.kernels_used):
+        analysis.check()
+        analysis.prepare(build_basis)
     if log.isEnabledFor(logging.DEBUG):  # summary_info is not free (the coupled one probes for PARDISO)
         log.debug("%s: %s; prepared in %.3f s (%s)", case.name, analysis.describe(), time.perf_counter() - started,
                   ", ".join(f"{k} = {v}" for k, v in analysis.summary_info().items()))
@@ -219,7 +220,7 @@ def execute(analysis: Analysis, out: str | Path, progress: bool = True,
                                   f"(t = {start.time_s:.6g} s), the checkpoint is at step {resume.step} "
                                   f"(t = {resume.time_s:.6g} s): run without --restart")
         last, framed = start, int(resume.meta["framed_step"])
-    with interrupt_guard() as guard:
+    with interrupt_guard() as guard, record_kernels(analysis.kernels_used):
         run = RunDirectory(out, analysis.history_columns(),
                            ResumePoint(resume.meta["history_rows"], resume.meta["frames"]) if resume else None)
         checkpoints = _Checkpoints.of(analysis, run, resume)
@@ -286,6 +287,7 @@ def execute(analysis: Analysis, out: str | Path, progress: bool = True,
             log.debug("%s: %s", case.name, message)
         summary = {"case": case.name, "analysis": case.analysis, "case_file": str(case.path.resolve()),
                    "lmesim_version": __version__, **analysis.summary_info(),
+                   "kernels": "+".join(sorted(analysis.kernels_used)) or None,
                    "steps": last.index if last is not None else 0,
                    "end_time_s": last.time_s if (last is not None and status == "completed") else None,
                    "last_time_s": last.time_s if last is not None else None,

@@ -19,12 +19,18 @@ fixed for a run and the same in every process. :func:`kernel_policy` sets the mo
 a block (an analysis whose kernels run at every Newton iteration prepares under
 ``numba``: there numba's start-up is paid back and the twins' 2-8x slower calls are not);
 the environment variable ``LMESIM_KERNELS`` = ``numba`` or ``numpy`` overrides both
-(tests and comparisons); ``auto`` there is the same as unset.
+(tests and comparisons); ``auto`` there is the same as unset. :func:`record_kernels`
+collects the choices a run made (summary.json ``kernels``).
+
+When numba is loaded and none of lmesim's caching kernels has an index file in numba's
+cache (the first run after an install, or after ``make clean-cache``), an INFO line says
+that the kernels compile now, about a minute, once: that first run is otherwise silent.
 """
 
 from __future__ import annotations
 
 import functools
+import logging
 import os
 import sys
 import threading
@@ -34,6 +40,8 @@ from contextvars import ContextVar
 from typing import Any
 
 from lmesim.core.errors import InputError
+
+log = logging.getLogger(__name__)
 
 #: Point-node pairs (shape-function entries) below which the numpy twins run instead of
 #: numba in ``auto`` mode. Whole linear runs are faster with the twins up to 2.5e5 pairs
@@ -46,6 +54,7 @@ _recorded: list[_Deferred] = []
 _numba: Any = None
 _loading = threading.Lock()  # two threads' first kernel calls: one loads, the other waits
 _policy: ContextVar[str] = ContextVar("lmesim_kernel_policy", default="auto")
+_usage: ContextVar[set[str] | None] = ContextVar("lmesim_kernel_usage", default=None)
 
 
 class _PrangePlaceholder:
@@ -131,6 +140,11 @@ def _load_numba() -> None:
 
     for deferred in _recorded:
         deferred._compiled = deferred._make(numba, deferred.py_func)
+    missing, cached = uncached_kernels([d._compiled for d in _recorded])
+    if cached and missing == cached:  # the first run after an install (or make clean-cache): about a minute
+        log.info("compiling numba kernels on first use (about a minute, once: they are cached afterwards)")
+    else:  # kernels a run never called have no cache entry either: only a note
+        log.debug("numba loaded: %d of %d caching kernels not compiled into the cache yet", missing, cached)
     swap = {id(d): d._compiled for d in _recorded}
     placeholder = prange
     for name, module in list(sys.modules.items()):
@@ -145,6 +159,22 @@ def _load_numba() -> None:
     prange = numba.prange
     _recorded.clear()
     _numba = numba
+
+
+def uncached_kernels(dispatchers: list[Any]) -> tuple[int, int]:
+    """(how many of the caching dispatchers have no index file in numba's cache yet, how many cache).
+
+    A dispatcher built with ``cache=True`` knows where its index file goes (in-tree
+    ``__pycache__`` or ``NUMBA_CACHE_DIR``); one without it, or an intrinsic, is not counted.
+    """
+    missing = cached = 0
+    for obj in dispatchers:
+        path = getattr(getattr(getattr(obj, "_cache", None), "_cache_file", None), "_index_path", None)
+        if not isinstance(path, str):
+            continue
+        cached += 1
+        missing += not os.path.exists(path)
+    return missing, cached
 
 
 @contextmanager
@@ -173,8 +203,29 @@ def kernel_choice() -> str:
 
 
 def use_numba(work: int, small: int = SMALL_PAIRS) -> bool:
-    """Whether a kernel runs numba (else its numpy twin): in auto mode, ``work`` (point-node pairs) >= ``small``."""
+    """Whether a kernel runs numba (else its numpy twin): in auto mode, ``work`` (point-node pairs) >= ``small``.
+
+    Inside :func:`record_kernels` the answer is recorded ("numba" or "numpy").
+    """
     choice = kernel_choice()
-    if choice != "auto":
-        return choice == "numba"
-    return work >= small
+    numba = choice == "numba" if choice != "auto" else work >= small
+    used = _usage.get()
+    if used is not None:
+        used.add("numba" if numba else "numpy")
+    return numba
+
+
+@contextmanager
+def record_kernels(into: set[str] | None = None) -> Iterator[set[str]]:
+    """Within the block, every :func:`use_numba` choice adds "numba" or "numpy" to the yielded set (``into``).
+
+    The runner records a run's choices this way for summary.json (``kernels``). Kernels
+    without numpy twins (the constitutive update, the coupled body) are numba always and
+    make no choice.
+    """
+    used = set() if into is None else into
+    token = _usage.set(used)
+    try:
+        yield used
+    finally:
+        _usage.reset(token)
