@@ -22,6 +22,7 @@ from lmesim.analyses.common import BASIS, GEOMETRY, PROBE, REGION
 from lmesim.analyses.contact_keys import CONTACT_PLANE, ContactSpec, check_contact, contact_term
 from lmesim.analyses.material_keys import MATERIAL
 from lmesim.analyses.material_point import build_material
+from lmesim.analyses.phases import PHASE, PHASES_KEY, phase_at, phase_list, table_knots
 from lmesim.analyses.solver_keys import DIRECT_DOC, linear_solver_choice
 from lmesim.analyses.thermal import THERMAL_BCS
 from lmesim.analyses.thermomechanical_outputs import CoupledOutputs
@@ -61,10 +62,14 @@ COUPLED_BCS = {
                      "component": Key(str, REQUIRED, "the displacement component the platen's nodes share"),
                      "force_N": Key(_VALUE, None, "total force on the platen along component, N (axisymmetric: "
                                     "whole ring; planar 2D: per metre of depth)"),
-                     "displacement_m": Key(_VALUE, None, "platen displacement along component, m")},
-    "contact_plane": CONTACT_PLANE,
+                     "displacement_m": Key((float, dict, str), None, "platen displacement along component, m "
+                                           "(number, {times_s, values} or \"hold\": the position it has when its "
+                                           "phase starts)")},
     **THERMAL_BCS,
 }
+# every condition may act in some phases only; a contact plane acts throughout
+COUPLED_BCS = {kind: {**keys, "phases": PHASES_KEY} for kind, keys in COUPLED_BCS.items()}
+COUPLED_BCS["contact_plane"] = CONTACT_PLANE
 
 TIME = {
     "end_s": Key(float, REQUIRED, "end time, s", positive),
@@ -130,7 +135,7 @@ class Thermomechanical(CoupledOutputs):
                           "shape": OUTPUT_SHAPE}
     required_sections = ("geometry", "time", "material")
     kernels: ClassVar[str] = "numba"  # every Newton iteration scatters: numba pays for its start-up
-    arrays: ClassVar = {"probe": PROBE}
+    arrays: ClassVar = {"probe": PROBE, "phase": PHASE}
     material_keys: ClassVar = tuple(MATERIAL)
     bc_types = COUPLED_BCS
     supports_restart = True
@@ -151,6 +156,7 @@ class Thermomechanical(CoupledOutputs):
         if estimate > t["max_steps"]:
             raise case.error(f"[time] end_s = {t['end_s']:g} s with dt_max_s = {t['dt_max_s']:g} s makes at least "
                              f"{estimate:.3g} steps, more than max_steps = {t['max_steps']} (raise [time] max_steps)")
+        phase_list(case)  # bad [[phase]] entries and [[bc]] phases fail at `lmesim check`
         if case.get("basis").get("gradient_correction") is True:
             raise case.error("[basis] gradient_correction = true (test-side) has no potential: the coupled solver "
                              "needs \"symmetric\" (default) or false")
@@ -193,7 +199,30 @@ class Thermomechanical(CoupledOutputs):
         return f"step {step.index}, dt = {step.state.get('dt', 0.0):.3g} s{its}{cuts}"
 
     # -- building ------------------------------------------------------------------------
+    _PHASE_ATTRS = ("constraints", "_fluxes", "_convection", "_tractions", "_platens", "_platen_checks",
+                    "_fixed_u", "_contacts", "_holds")
+
     def build_conditions(self) -> None:
+        """The conditions of each phase (one phase spanning the run without [[phase]] entries)."""
+        self.phases = phase_list(self.case)
+        self._phase_sets: dict[str, dict[str, Any]] = {}
+        for ph in self.phases:
+            active = [bc for bc in self.case.bcs if bc.get("phases") is None or ph.name in bc["phases"]]
+            self._conditions(active, ph.name if len(self.phases) > 1 else None)
+            self._phase_sets[ph.name] = {a: getattr(self, a) for a in self._PHASE_ATTRS}
+        self.use_phase(self.phases[0].name)
+        self._all_platens = list({name: dofs for s in self._phase_sets.values() for name, dofs in s["_platens"]}
+                                 .items())
+
+    def use_phase(self, name: str) -> None:
+        """Make the conditions (and, once built, the problem) of phase ``name`` the current ones."""
+        for a, v in self._phase_sets[name].items():
+            setattr(self, a, v)
+        if getattr(self, "_problems", None):
+            self.problem = self._problems[name]
+        self.phase = name
+
+    def _conditions(self, bcs: list[dict[str, Any]], phase: str | None) -> None:
         case, disc = self.case, self.disc
         comps = self.components()
         d = disc.dim
@@ -202,12 +231,13 @@ class Thermomechanical(CoupledOutputs):
         self.constraints = Constraints(n * stride)
         self._fluxes, self._convection, self._tractions, self._platens = [], [], [], []
         self._contacts: list[ContactSpec] = []
+        self._holds: dict[str, dict[str, float | None]] = {}  # platens holding their position, per name
         prescribed: list[tuple[str, np.ndarray, int]] = []  # (where, nodes, component) of displacements
         self._platen_checks: list[tuple[str, str, np.ndarray, int]] = []
         fixed_u = np.zeros((n, d), dtype=bool)
         tied = np.zeros(n * stride, dtype=bool)
         normals = disc.boundary.normals[disc.boundary.qfacet]
-        for bc in case.bcs:
+        for bc in bcs:
             where, kind = bc["where"], bc["type"]
             if kind == "displacement":
                 nodes_in = self.regions(bc, True)
@@ -253,7 +283,7 @@ class Thermomechanical(CoupledOutputs):
         if disc.kind == "axisymmetric":
             self._impact_face()  # a bad [shape] impact_face fails here, before the run, not at its end
         if case["dynamics"]["mode"] == "quasi_static":
-            self._check_rigid_modes(stride)
+            self._check_rigid_modes(stride, phase)
         self.check_platen_clashes(self._platen_checks, prescribed + [(self.AXIS_CONDITION, self.axis_nodes(), 0)])
         self.constraints.matrix()
         dyn = case["dynamics"]
@@ -262,7 +292,7 @@ class Thermomechanical(CoupledOutputs):
         v0 = case["initial"]["velocity_m_s"]
         self._v0 = _vector(case, v0, d, "[initial] velocity_m_s") if v0 is not None else None
 
-    def _check_rigid_modes(self, stride: int) -> None:
+    def _check_rigid_modes(self, stride: int, phase: str | None = None) -> None:
         """A quasi-static body needs its rigid motions held (dynamics holds them by inertia)."""
         from lmesim.solvers.elastic import rigid_modes
 
@@ -273,12 +303,22 @@ class Thermomechanical(CoupledOutputs):
             r[(np.arange(disc.n_nodes)[:, None] * stride + np.arange(d)).ravel()] = mode
             if not self.constraints.holds(r) and not any(
                     c.holds(np.reshape(mode, (disc.n_nodes, d))) for c in self._contacts):
-                raise self.case.error(f"[[bc]]: the displacement conditions leave {name} free in a quasi-static "
-                                      "run (the stiffness is singular): add a displacement condition, a contact "
-                                      "plane or a platen driven by a displacement that holds it")
+                during = f" during [[phase]] {phase!r}" if phase else ""
+                raise self.case.error(f"[[bc]]: the displacement conditions leave {name} free{during} in a "
+                                      "quasi-static run (the stiffness is singular): add a displacement condition, "
+                                      "a contact plane or a platen driven by a displacement that holds it")
 
     def _platen(self, bc: dict, tied: np.ndarray, stride: int) -> None:
-        nodes_in, i, drive, value = self.platen_condition(bc, {name for name, _ in self._platens})
+        hold = bc["displacement_m"] == "hold"
+        if isinstance(bc["displacement_m"], str) and not hold:
+            raise self.case.error(f"{bc['where']} displacement_m = {bc['displacement_m']!r} must be a number, a "
+                                  "{times_s, values} table or \"hold\"")
+        nodes_in, i, drive, value = self.platen_condition(dict(bc, displacement_m=0.0) if hold else bc,
+                                                          {name for name, _ in self._platens})
+        if hold:  # the position the platen has when its phase starts (set by steps())
+            holder: dict[str, float | None] = {"value": None}
+            self._holds[bc["name"]] = holder
+            value = lambda t, h=holder: h["value"]  # noqa: E731
         dofs = np.flatnonzero(nodes_in) * stride + i
         if np.any(tied[dofs]):
             raise self.case.error(f"{bc['where']}: platen {bc['name']!r} shares nodes with another platen")
@@ -301,8 +341,13 @@ class Thermomechanical(CoupledOutputs):
         s = case["solver"]
         settings = NewtonSettings(tol=s["newton_tol"], max_iterations=s["max_iterations"],
                                   line_search=s["line_search"])
-        self.problem = CoupledProblem(self.body, self.constraints, self.build_terms(mass), mass, settings,
-                                      make_solver(s["linear_solver"], symmetric=True, definite=False))
+        self._problems = {}
+        for ph in self.phases:
+            self.use_phase(ph.name)
+            self._problems[ph.name] = CoupledProblem(self.body, self.constraints, self.build_terms(mass), mass,
+                                                     settings, make_solver(s["linear_solver"], symmetric=True,
+                                                                           definite=False))
+        self.use_phase(self.phases[0].name)
         t = case["time"]
         self.control = StepControl(t["dt_s"], t["dt_min_s"], t["dt_max_s"], t["growth"], t["cut"])
 
@@ -315,7 +360,7 @@ class Thermomechanical(CoupledOutputs):
         if mass is not None:
             terms.append(Inertia(mass, u_mask))
         if self._tractions or self._gravity is not None:
-            terms.append(DeadLoad(self._dead_load, u_mask))
+            terms.append(DeadLoad(lambda t, tr=self._tractions: self._dead_load(t, tr), u_mask))
         if self._fluxes or self._convection:
             bnd = self.disc.boundary
             terms.append(BoundaryHeat(self.bb.boundary.matrix(), bnd.qweight, bnd.qx, body.T_dofs, self._fluxes,
@@ -323,15 +368,15 @@ class Thermomechanical(CoupledOutputs):
         terms += [contact_term(self, spec) for spec in self._contacts]
         return terms
 
-    def _dead_load(self, t: float) -> np.ndarray:
+    def _dead_load(self, t: float, tractions: list) -> np.ndarray:
         """Nodal dead forces (N,) on the u dofs at time t: tractions, pressures, body forces, N."""
         body, disc = self.body, self.disc
         d = disc.dim
         out = np.zeros(body.size)
-        if not self._tractions and self._gravity is None:
+        if not tractions and self._gravity is None:
             return out
         density = np.zeros((disc.boundary.qx.shape[0], d))
-        for pts, comps, pressure in self._tractions:
+        for pts, comps, pressure in tractions:
             if pressure is not None:
                 value, normals = pressure
                 density[pts] -= _at(value, t) * normals[pts]
@@ -369,21 +414,35 @@ class Thermomechanical(CoupledOutputs):
     def steps(self, start: Step | None = None) -> Iterator[Step]:
         if start is None:
             state = self.initial_state()
-            yield Step(0, 0.0, {"state": state, "report": None, "dt": 0.0, "cuts": 0, "terms": None})
+            yield Step(0, 0.0, {"state": state, "report": None, "dt": 0.0, "cuts": 0, "terms": None,
+                                "phase": 1})
             first, dt = 1, None
         else:
             state = start.state["state"]
             first, dt = start.index + 1, start.state["next_dt"]
-        end = self.case["time"]["end_s"]
         max_steps = self.case["time"]["max_steps"]
-        for acc in march(self.problem, state, end, self.control, self.locate, first, dt):
-            if acc.index > max_steps:
-                raise SolverError(f"[time] max_steps = {max_steps} reached at t = {acc.state.time_s:.6g} s "
-                                  "(the step size stayed small: see the step cuts in history.csv)")
-            self.check_temperatures(acc)
-            yield Step(acc.index, acc.state.time_s, {"state": acc.state, "report": acc.report, "dt": acc.dt,
-                                                     "cuts": acc.cuts, "terms": acc.terms,
-                                                     "next_dt": acc.next_dt})
+        knots = table_knots(self.case.bcs)
+        t = self.case["time"]
+        for k in range(phase_at(self.phases, state.time_s), len(self.phases)):
+            ph = self.phases[k]
+            if state.time_s >= ph.end_s * (1 - 1e-12):
+                continue
+            self.use_phase(ph.name)
+            for name, holder in self._holds.items():  # "hold": the platen stays where the phase found it
+                holder["value"] = float(state.z[dict(self._platens)[name]].mean())
+            control = StepControl(t["dt_s"], t["dt_min_s"], ph.dt_max_s, t["growth"], t["cut"])
+            dt = min(dt, ph.dt_max_s) if dt is not None else None
+            if len(self.phases) > 1:
+                log.info("phase %r from t = %.6g s to %.6g s", ph.name, state.time_s, ph.end_s)
+            for acc in march(self.problem, state, ph.end_s, control, self.locate, first, dt, stops=knots):
+                if acc.index > max_steps:
+                    raise SolverError(f"[time] max_steps = {max_steps} reached at t = {acc.state.time_s:.6g} s "
+                                      "(the step size stayed small: see the step cuts in history.csv)")
+                self.check_temperatures(acc)
+                yield Step(acc.index, acc.state.time_s, {"state": acc.state, "report": acc.report, "dt": acc.dt,
+                                                         "cuts": acc.cuts, "terms": acc.terms,
+                                                         "next_dt": acc.next_dt, "phase": k + 1})
+                state, first, dt = acc.state, acc.index + 1, acc.next_dt
 
     def locate(self, q_index: int) -> str:
         """Describe the reduced unknown q_index: field, node and reference position."""

@@ -132,8 +132,8 @@ class CoupledOutputs(MeshAnalysis):
     def history_columns(self) -> list[str]:
         comps = self.components()
         probes = [p["name"] for p in self.case.probes]
-        platens = [bc["name"] for bc in self.case.bcs if bc["type"] == "rigid_platen"]
-        return (["step", "dt_s", "newton_iterations", "step_cuts", "residual_mechanical", "residual_thermal",
+        platens = list(dict.fromkeys(bc["name"] for bc in self.case.bcs if bc["type"] == "rigid_platen"))
+        return (["step", "dt_s", "newton_iterations", "step_cuts", "phase", "residual_mechanical", "residual_thermal",
                  "T_max_K", "T_min_K", "eq_plastic_strain_max", "von_mises_max_Pa", *ENERGY_COLUMNS]
                 + [f"u_{c}_m:{p}" for p in probes for c in comps] + [f"T_K:{p}" for p in probes]
                 + [f"{q}:{n}" for n in platens for q in ("platen_u_m", "platen_force_N")]
@@ -178,7 +178,8 @@ class CoupledOutputs(MeshAnalysis):
         pv = self.point_values(step)
         eb = self.energy_balance(st)
         res = report.history[-1] if report is not None else (0.0, 0.0)
-        row = [float(step.index), s["dt"], float(report.iterations if report else 0), float(s["cuts"]), *res,
+        row = [float(step.index), s["dt"], float(report.iterations if report else 0), float(s["cuts"]),
+               float(s.get("phase", 1)), *res,
                float(pv["T_K"].max()), float(pv["T_K"].min()), float(pv["eq_plastic_strain"].max()),
                float(pv["von_mises_Pa"].max()), eb["kinetic_J"], eb["external_work_J"],
                eb["internal_energy_change_J"], eb["heat_in_J"], eb["heat_out_J"], eb["plastic_work_J"],
@@ -193,7 +194,7 @@ class CoupledOutputs(MeshAnalysis):
     def _platen_values(self, st: CoupledState) -> list[tuple[str, float, float]]:
         """(name, displacement m, force N) of each rigid platen in a state."""
         return [(name, float(st.z[dofs].mean()), float(st.reaction[dofs].sum()) if st.reaction is not None else 0.0)
-                for name, dofs in self._platens]
+                for name, dofs in self._all_platens]
 
     # -- frames --------------------------------------------------------------------------
     def frame_due(self, step: Step) -> bool:
@@ -282,6 +283,8 @@ class CoupledOutputs(MeshAnalysis):
 
     def summary_info(self) -> dict[str, Any]:
         info = super().summary_info()
+        info["phases"] = [{"name": p.name, "start_s": p.start_s, "end_s": p.end_s, "dt_max_s": p.dt_max_s}
+                          for p in self.phases]
         info.update(n_unknowns=int(self.body.size), mode=self.case["dynamics"]["mode"],
                     thermal=self.case["thermal"]["mode"], heating=self.material.heating,
                     linear_solver=self.problem.linear_solver_name)
@@ -337,5 +340,9 @@ class CoupledOutputs(MeshAnalysis):
         dt = float(state["dt_s"])
         terms = self.problem.body.evaluate(st.store, st.z, max(dt, 1e-300), None, tangent=False) \
             if int(state["step"]) > 0 else None
-        return Step(int(state["step"]), st.time_s, {"state": st, "report": None, "dt": dt,
-                                                    "cuts": 0, "terms": terms, "next_dt": float(state["next_dt_s"])})
+        from lmesim.analyses.phases import phase_at
+
+        k = phase_at(self.phases, st.time_s)
+        self.use_phase(self.phases[k].name)
+        return Step(int(state["step"]), st.time_s, {"state": st, "report": None, "dt": dt, "cuts": 0, "terms": terms,
+                                                    "next_dt": float(state["next_dt_s"]), "phase": k + 1})

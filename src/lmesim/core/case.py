@@ -30,6 +30,8 @@ class Case:
     bcs: list[dict[str, Any]] = field(default_factory=list)
     probes: list[dict[str, Any]] = field(default_factory=list)
     variants: list[dict[str, Any]] = field(default_factory=list)
+    #: the other arrays of tables an analysis declares (e.g. ``[[phase]]``), by name
+    arrays: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
     given: dict[str, set[str]] = field(default_factory=dict)
 
     def __getitem__(self, name: str) -> dict[str, Any]:

@@ -135,15 +135,18 @@ def load_case(path: str | Path, overrides: dict[str, dict[str, Any]] | None = No
                             **validate_table(material, material_spec, "[material]", src, not_here)}
     given["material"] = set(material) if isinstance(material, dict) else set()
     case = Case(path, sections, given=given)
-    for array in ("probe", "variant"):
-        spec = cls.arrays.get(array)
+    for array in cls.arrays:
+        spec = cls.arrays[array]
         seen: set[str] = set()
         for i, item in enumerate(_array(raw, array, src)):
             checked = validate_table(item, spec, f"[[{array}]] #{i + 1}", src)
             if checked["name"] in seen:
                 raise CaseError(f"{src}: [[{array}]] #{i + 1} name {checked['name']!r} is used twice")
             seen.add(checked["name"])
-            (case.probes if array == "probe" else case.variants).append(checked)
+            if array in ("probe", "variant"):
+                (case.probes if array == "probe" else case.variants).append(checked)
+            else:
+                case.arrays.setdefault(array, []).append(checked)
     for i, bc in enumerate(_array(raw, "bc", src)):
         where = f"[[bc]] #{i + 1}"
         kind = bc.get("type")

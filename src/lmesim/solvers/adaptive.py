@@ -59,7 +59,7 @@ class StepFailure(SolverError):
 
 def march(problem: CoupledProblem, state: CoupledState, end_s: float, control: StepControl,
           locate: Callable[[int], str] | None = None, first_index: int = 1,
-          dt: float | None = None) -> Iterator[Accepted]:
+          dt: float | None = None, stops=()) -> Iterator[Accepted]:
     """Yield every accepted step from ``state`` to ``end_s``.
 
     locate : maps the index of the worst reduced unknown to a description ("u_z at node
@@ -67,12 +67,19 @@ def march(problem: CoupledProblem, state: CoupledState, end_s: float, control: S
     first_index : index of the first step (restarts continue the count)
     dt : the step size to start with (default ``control.dt_initial``; restarts pass the
         size reached)
+    stops : times (s) the steps must land on exactly (the knots of time tables): a step that
+        would cross one ends there
     """
     dt = control.dt_initial if dt is None else dt
     index = first_index
     tiny = 1e-12 * end_s
     while state.time_s < end_s - tiny:
-        remaining = end_s - state.time_s
+        target = end_s
+        for stop in stops:  # the first knot ahead (not one just reached)
+            if state.time_s + tiny < stop < end_s - tiny:
+                target = stop
+                break
+        remaining = target - state.time_s
         step_dt = min(dt, remaining)
         if remaining - step_dt < 1e-3 * step_dt:  # no sliver of a last step
             step_dt = remaining

@@ -33,8 +33,9 @@ from lmesim.core.fields import FieldStore
 from lmesim.physics.terms import StepContext, Term, TermState
 from lmesim.physics.thermomechanics import BodyTerms, CoupledBody
 from lmesim.solvers.constraints import Constraints
-from lmesim.solvers.linear import LinearSolver, direct_solver
+from lmesim.solvers.linear import LinearSolver
 from lmesim.solvers.newton import Evaluation, NewtonFailure, NewtonReport, NewtonSettings, newton
+from lmesim.solvers.reduction import ReducedTangent
 
 
 @dataclass
@@ -114,6 +115,8 @@ class CoupledProblem:
             if s is not None:
                 self._maps[term.name] = np.searchsorted(keys, np.asarray(s[0], np.int64) * n
                                                         + np.asarray(s[1], np.int64))
+        self._identity = {name: bool(m.size == keys.size and np.array_equal(m, np.arange(keys.size)))
+                          for name, m in self._maps.items()}
 
     def set_constraints(self, constraints: Constraints) -> None:
         """Use these constraints from the next step on (a new phase may hold other dofs)."""
@@ -131,6 +134,9 @@ class CoupledProblem:
             self._constrained[grp.dofs] = True
         # every temperature prescribed (isothermal runs): the u-T and T-T blocks drop out of the reduction
         self.body.thermal_blocks = bool(self._q_heat.any())
+        # the map from the pattern straight into the solver's arrays, and its symbolic analysis (once)
+        self._reduced = ReducedTangent(self.indptr, self.indices, self.body.size, self._t, symmetric=self.symmetric,
+                                       definite=False, solver=_solver_choice(self.solver))
 
     def term(self, name: str) -> Term:
         """The term called ``name``."""
@@ -155,15 +161,24 @@ class CoupledProblem:
     def initial_term_states(self) -> dict[str, TermState]:
         return {t.name: t.initial_state() for t in self.terms}
 
-    def assemble(self, z: np.ndarray, ctx: StepContext, preps: list, values: list) -> sp.csr_matrix:
-        """The full tangent (N, N) of the terms at their evaluated point, in the fixed pattern."""
+    def tangent_data(self, z: np.ndarray, ctx: StepContext, preps: list, values: list) -> np.ndarray:
+        """The full tangent's values (nnz,) in the fixed pattern, the terms' parts summed at their point."""
         data = np.zeros(self.indices.size)
         for term, prep, value in zip(self.terms, preps, values, strict=True):
             part = term.tangent_data(z, ctx, prep, value)
-            if part is not None:
-                data += np.bincount(self._maps[term.name], part, minlength=data.size)
+            if part is None:
+                continue
+            where = self._maps[term.name]
+            if where.size == data.size and self._identity.get(term.name):
+                data += part  # the term's structure is the pattern itself (the body's, usually)
+            else:
+                data += np.bincount(where, part, minlength=data.size)
+        return data
+
+    def assemble(self, z: np.ndarray, ctx: StepContext, preps: list, values: list) -> sp.csr_matrix:
+        """The full tangent (N, N) of the terms at their evaluated point, in the fixed pattern."""
         n = self.body.size
-        return sp.csr_matrix((data, self.indices, self.indptr), shape=(n, n))
+        return sp.csr_matrix((self.tangent_data(z, ctx, preps, values), self.indices, self.indptr), shape=(n, n))
 
     # -- the step ------------------------------------------------------------------------
     def context(self, state: CoupledState, dt: float) -> StepContext:
@@ -195,9 +210,9 @@ class CoupledProblem:
                 if v.residual is not None:
                     r += v.residual
 
-            def tangent() -> sp.csr_matrix:
-                k = self.assemble(z, ctx, preps, values)
-                return (self._tt @ k @ self._t).tocsc()
+            def tangent():
+                # the reduced, scaled matrix built straight into the solver's arrays and factorised there
+                return self._reduced.factorize(self.tangent_data(z, ctx, preps, values))
 
             rq = self._tt @ r - g_masters
             fs = max(max(v.force_scale for v in values), load_scale)
@@ -217,7 +232,7 @@ class CoupledProblem:
         history: list = []
         for _pass in range(MAX_AUGMENTATIONS + 1):
             try:
-                q, ev, report = newton(evaluate, q, settings, self.solver, what=what)
+                q, ev, report = newton(evaluate, q, settings, self.solver, what=what, symmetric=self.symmetric)
             except NewtonFailure as exc:
                 exc.report.iterations += total
                 raise
@@ -300,10 +315,7 @@ class CoupledProblem:
     @property
     def linear_solver_name(self) -> str:
         """The solver that factorises this problem's tangent ("superlu" or "pardiso" for "direct")."""
-        solver = self.solver or direct_solver(None, symmetric=self.symmetric, definite=False)
-        if solver.name == "direct":
-            return direct_solver(self.n_free, symmetric=self.symmetric, definite=False).name
-        return solver.name
+        return self._reduced.backend
 
     def initial_acceleration(self, state: CoupledState) -> np.ndarray:
         """``a_0`` (N,) from ``M a_0 = f_ext(0) - f_int(u_0)`` on the free displacement dofs (dynamics)."""
@@ -367,3 +379,8 @@ class CoupledProblem:
             st.boundary_force = array("boundary_force", template.z)
             st.reaction = array("reaction", template.z)
         return st
+
+
+def _solver_choice(solver: LinearSolver | None) -> LinearSolver | str:
+    """"direct" (chosen by size in the reduction) for no solver or the size-chosen direct solver."""
+    return "direct" if solver is None or solver.name == "direct" else solver

@@ -1,0 +1,87 @@
+"""Process phases of the thermomechanical analysis: ``[[phase]]`` entries (a loading programme).
+
+A case may split its time span into phases, each with a name, an end time and its own
+largest step; a ``[[bc]]`` with ``phases = [...]`` acts only in the phases it names (all
+phases without the key). So a platen can be force-driven in one phase and held in the next
+(two ``rigid_platen`` conditions on the same region and name, the second with
+``displacement_m = "hold"``), a clamp released, a flux switched off. The stepper lands
+exactly on every phase end and on every knot of the time tables (``times_s``). Times in s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from lmesim.core.schema import REQUIRED, Key, label, positive
+
+PHASE = {
+    "name": Key(str, REQUIRED, "phase name (history.csv column phase counts phases from 1; summary.json lists "
+                "them)", label),
+    "end_s": Key(float, REQUIRED, "time at which the phase ends, s (increasing; the last one is [time] end_s)",
+                 positive),
+    "dt_max_s": Key(float, None, "largest step within the phase, s (default [time] dt_max_s)", positive),
+}
+
+PHASES_KEY = Key(list, None, "names of the [[phase]] entries in which this condition acts (default: all)")
+
+
+@dataclass(frozen=True)
+class Phase:
+    """A phase: name, start and end time (s), largest step (s)."""
+
+    name: str
+    start_s: float
+    end_s: float
+    dt_max_s: float
+
+
+def phase_list(case) -> list[Phase]:
+    """The checked phases of a case (one, named "run", spanning [0, end_s] without [[phase]])."""
+    t = case["time"]
+    end, dt_max = float(t["end_s"]), float(t["dt_max_s"] or t["dt_s"])
+    raw = case.arrays.get("phase", [])
+    if not raw:
+        return [Phase("run", 0.0, end, dt_max)]
+    out, start = [], 0.0
+    for i, p in enumerate(raw):
+        where = f"[[phase]] #{i + 1} ({p['name']!r})"
+        if p["end_s"] <= start:
+            raise case.error(f"{where} end_s = {p['end_s']:g} s must exceed the previous phase's end ({start:g} s): "
+                             "phase times must increase")
+        if p["end_s"] > end * (1 + 1e-12):
+            raise case.error(f"{where} end_s = {p['end_s']:g} s ends after [time] end_s = {end:g} s")
+        out.append(Phase(p["name"], start, float(p["end_s"]), float(p["dt_max_s"] or dt_max)))
+        start = float(p["end_s"])
+    if abs(start - end) > 1e-12 * end:
+        raise case.error(f"[[phase]]: the last phase ends at {start:g} s, before [time] end_s = {end:g} s (the last "
+                         "phase's end_s must be end_s)")
+    names = {p.name for p in out}
+    for bc in case.bcs:
+        given = bc.get("phases")
+        if given is None:
+            continue
+        if not isinstance(given, list) or not given or not all(isinstance(g, str) for g in given):
+            raise case.error(f"{bc['where']} phases = {given!r} must be a non-empty list of [[phase]] names")
+        unknown = [g for g in given if g not in names]
+        if unknown:
+            raise case.error(f"{bc['where']} phases: no [[phase]] named {unknown[0]!r} (have "
+                             f"{', '.join(sorted(names))})")
+    return out
+
+
+def phase_at(phases: list[Phase], t: float) -> int:
+    """Index of the phase a run continues in from time t (s): the first that ends after t."""
+    for i, p in enumerate(phases):
+        if t < p.end_s * (1 - 1e-12):
+            return i
+    return len(phases) - 1
+
+
+def table_knots(bcs: list[dict[str, Any]]) -> np.ndarray:
+    """Sorted times (s) of every knot of the [[bc]] time tables ({times_s, values})."""
+    knots = [float(v) for bc in bcs for value in bc.values() if isinstance(value, dict) and "times_s" in value
+             for v in value["times_s"] if isinstance(v, int | float)]
+    return np.unique(np.asarray(knots, dtype=float))

@@ -1,0 +1,97 @@
+"""Quasi-static upsetting through contact (issue 15, "What it must show").
+
+A hot P265GH cylinder stands on a rigid plane (contact_plane, augmented Lagrangian, no
+fixed axial dof) and is pressed by a force-driven rigid platen into plasticity. At every
+converged step the contact force equals the platen force (global equilibrium of a
+quasi-static body) to 1e-6 relative; the same cylinder with the plane replaced by fixed
+axial displacements (frictionless rollers, the same kinematics) gives the same upset to 1e-6.
+"""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+
+import lmesim
+
+BASE = """
+[case]
+name = "upset"
+analysis = "thermomechanical"
+
+[geometry]
+shape = "rz_section"
+r_outer_m = 0.005
+length_m = 0.01
+divisions = [4, 8]
+points_per_simplex = 1
+
+[material]
+preset = "P265GH_table_4_3"
+
+[initial]
+temperature_K = 900.0
+
+[thermal]
+conduction = true
+
+[time]
+end_s = 1.0
+dt_s = 0.25
+
+[[bc]]
+type = "rigid_platen"
+region = "z_max"
+name = "ram"
+component = "z"
+force_N = {times_s = [0.0, 1.0], values = [0.0, -3.0e4]}
+
+[output]
+plots = false
+"""
+
+CONTACT = """
+[[bc]]
+type = "contact_plane"
+name = "anvil"
+region = "z_min"
+point_m = [0.0, 0.0]
+normal = [0.0, 1.0]
+method = "augmented_lagrangian"
+penetration_tol_m = 1e-13
+"""
+
+FIXED = """
+[[bc]]
+type = "displacement"
+region = "z_min"
+z_m = 0.0
+"""
+
+
+def _run(tmp_path, extra, name):
+    path = tmp_path / f"{name}.toml"
+    path.write_text(BASE + extra)
+    summary = lmesim.run_case(path, tmp_path / name)
+    assert summary["status"] == "completed", summary
+    with open(tmp_path / name / "history.csv") as f:
+        rows = list(csv.DictReader(f))
+    return summary, rows
+
+
+def test_contact_force_balances_a_force_driven_platen_and_matches_fixed_supports(tmp_path):
+    s_c, rows_c = _run(tmp_path, CONTACT, "contact")
+    s_f, rows_f = _run(tmp_path, FIXED, "fixed")
+    assert s_c["metrics"]["max_eq_plastic_strain"] > 1e-3  # plastic flow, not just elasticity
+    for row in rows_c[1:]:
+        platen = float(row["platen_force_N:ram"])
+        contact = float(row["contact_force_N:anvil"])
+        assert abs(contact + platen) <= 1e-6 * abs(platen), (row["time_s"], contact, platen)
+        assert float(row["penetration_m:anvil"]) <= 1e-13
+    u_c = np.array([float(r["platen_u_m:ram"]) for r in rows_c])
+    u_f = np.array([float(r["platen_u_m:ram"]) for r in rows_f])
+    assert u_c.size == u_f.size and abs(u_f[-1]) > 1e-5
+    np.testing.assert_allclose(u_c[1:], u_f[1:], rtol=1e-6)
+    # the imposed force is what the platen carries
+    np.testing.assert_allclose(float(rows_c[-1]["platen_force_N:ram"]), -3.0e4, rtol=1e-9)
