@@ -13,6 +13,8 @@ REDUCED = {
     # the coupled examples: coarser and shorter (Table 4.2 and the necking are checked by make validate)
     "taylor_bar": {"geometry": {"divisions": [3, 16]}, "time": {"end_s": 10e-6, "dt_max_s": 1e-6}},
     "taylor_bar_thermal": {"geometry": {"divisions": [3, 16]}, "time": {"end_s": 10e-6, "dt_max_s": 1e-6}},
+    "taylor_bar_contact": {"geometry": {"divisions": [3, 16]}, "time": {"end_s": 10e-6, "dt_max_s": 1e-6}},
+    "upsetting_contact_phases": {"geometry": {"divisions": [3, 6]}},
     "convection_necking": {"geometry": {"divisions": [3, 12]}, "time": {"end_s": 10.0, "dt_s": 0.05,
                                                                          "dt_max_s": 2.0}},
     "convection_necking_coarse": {"geometry": {"divisions": [3, 12]}, "time": {"end_s": 10.0, "dt_s": 0.05,

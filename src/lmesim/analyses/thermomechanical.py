@@ -218,7 +218,7 @@ class Thermomechanical(CoupledOutputs):
         """Make the conditions (and, once built, the problem) of phase ``name`` the current ones."""
         for a, v in self._phase_sets[name].items():
             setattr(self, a, v)
-        if getattr(self, "_problems", None):
+        if name in getattr(self, "_problems", {}):
             self.problem = self._problems[name]
         self.phase = name
 
