@@ -41,7 +41,8 @@ def test_two_phases_land_on_their_ends_and_hold_the_platen(tmp_path):
     held = u[t >= 1.0]
     assert np.all(held == held[0]) and held[0] < -1e-5  # held where the press left it
     force = np.array([float(r["platen_force_N:ram"]) for r in rows])
-    np.testing.assert_allclose(force[(t > 0) & (t <= 1.0)], -4.0e4 * t[(t > 0) & (t <= 1.0)], rtol=1e-7)  # Newton tol 1e-8
+    press = (t > 0) & (t <= 1.0)
+    np.testing.assert_allclose(force[press], -4.0e4 * t[press], rtol=1e-7)  # equilibrium to the Newton tol 1e-8
     info = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert [p["name"] for p in info["phases"]] == ["press", "hold"]
 
@@ -55,10 +56,10 @@ def _steps_until(analysis, t_stop):
 
 
 def _last(it):
-    step = None
-    for step in it:
+    last = None
+    for last in it:  # noqa: B007 - the generator's last step is the one wanted
         pass
-    return step
+    return last
 
 
 def _round_trip(tmp_path, case_path, overrides, t_stop):
