@@ -92,6 +92,14 @@ BAD = [
     ("empty phases", dict(phases="[]"), "phases"),
     ("phases not strings", dict(phases="[1]"), "phases"),
     ("hold misspelt", dict(hold='"holdd"'), "displacement_m"),
+    ("phase named twice", dict(phases='["press", "press"]'), "names a phase twice"),
+    ("platen twice in a phase", dict(phases='["press", "hold"]'), "two conditions acting in [[phase]] 'hold'"),
+    ("C with the surface form", dict(contact_extra='penalty = "surface"\npenalty_C_m = 5.0'), "penalty_C_m"),
+    ("stiffness with the nodal form", dict(contact_extra="stiffness_Pa_m = 1e12"), "stiffness_Pa_m"),
+    ("tolerance with a penalty", dict(contact_extra='method = "penalty"\npenetration_tol_m = 1e-9'),
+     "penetration_tol_m"),
+    ("contact on fixed dofs", dict(contact_extra='[[bc]]\ntype = "displacement"\nregion = "z_min"\nz_m = 0.0'),
+     "prescribes"),
 ]
 
 

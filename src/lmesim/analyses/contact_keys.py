@@ -89,6 +89,15 @@ def check_contact(analysis, bc: dict[str, Any], used: set[str]) -> ContactSpec:
     if bc["name"] in used:
         raise case.error(f"{where} name {bc['name']!r} is used twice")
     nodes_in = analysis.regions(bc, True)
+    if bc["penalty"] == "surface" and bc["penalty_C_m"] != CONTACT_PLANE["penalty_C_m"].default:
+        raise case.error(f"{where} penalty_C_m is the nodal form's coefficient: with penalty = \"surface\" give "
+                         "stiffness_Pa_m")
+    if bc["penalty"] == "nodal" and bc["stiffness_Pa_m"] is not None:
+        raise case.error(f"{where} stiffness_Pa_m is the surface form's stiffness: set penalty = \"surface\" or "
+                         "give penalty_C_m")
+    if bc["method"] == PENALTY and bc["penetration_tol_m"] is not None:
+        raise case.error(f"{where} penetration_tol_m needs method = \"augmented_lagrangian\" (a penalty's "
+                         "penetration is about force / stiffness)")
     point = _unit_vector(analysis, bc, "point_m", False)
     normal = _unit_vector(analysis, bc, "normal", True)
     if disc.kind == "axisymmetric" and abs(normal[0]) > 1e-12:

@@ -65,6 +65,8 @@ def phase_list(case) -> list[Phase]:
             continue
         if not isinstance(given, list) or not given or not all(isinstance(g, str) for g in given):
             raise case.error(f"{bc['where']} phases = {given!r} must be a non-empty list of [[phase]] names")
+        if len(set(given)) != len(given):
+            raise case.error(f"{bc['where']} phases = {given!r} names a phase twice")
         unknown = [g for g in given if g not in names]
         if unknown:
             raise case.error(f"{bc['where']} phases: no [[phase]] named {unknown[0]!r} (have "

@@ -258,6 +258,10 @@ class Thermomechanical(CoupledOutputs):
                 pts = self.regions(bc, False)
                 self._tractions.append((pts, None, (time_value(bc["value_Pa"], where, case.src), normals)))
             elif kind == "rigid_platen":
+                if bc["name"] in {name for name, _ in self._platens}:
+                    within = f" in [[phase]] {phase!r}" if phase else ""
+                    raise case.error(f"{where}: the platen {bc['name']!r} has two conditions acting{within}: a "
+                                     "platen switched between phases needs phases = [...] on each condition")
                 self._platen(bc, tied, stride)
             elif kind == "temperature":
                 nodes_in = self.regions(bc, True)
@@ -285,6 +289,15 @@ class Thermomechanical(CoupledOutputs):
         if case["dynamics"]["mode"] == "quasi_static":
             self._check_rigid_modes(stride, phase)
         self.check_platen_clashes(self._platen_checks, prescribed + [(self.AXIS_CONDITION, self.axis_nodes(), 0)])
+        for spec in self._contacts:  # a contact on a prescribed normal motion would never act
+            along = int(np.argmax(np.abs(spec.plane.normal)))
+            held = [w for w, nodes, comp in prescribed if comp == along and nodes[spec.nodes].any()]
+            held += [f"platen {name!r}" for w, name, nodes, comp in self._platen_checks
+                     if comp == along and nodes[spec.nodes].any()]
+            if held:
+                raise case.error(f"{spec.bc['where']}: contact_plane {spec.bc['name']!r} acts on nodes whose "
+                                 f"displacement along its normal {held[0]} prescribes: take them out of one of "
+                                 "the regions")
         self.constraints.matrix()
         dyn = case["dynamics"]
         self._gravity = (_vector(case, dyn["body_force_m_s2"], d, "[dynamics] body_force_m_s2")
