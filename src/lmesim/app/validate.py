@@ -265,6 +265,10 @@ def main(argv: list[str] | None = None) -> int:
     from lmesim.app.validate_coupled import coupled_section
 
     coupled = coupled_section(out, figdir)
+    log.info("contact")
+    from lmesim.app.validate_contact import contact_section
+
+    contact = contact_section(out, figdir)
     elapsed = time.perf_counter() - started
     plate = examples["conduction_plate"]["metrics"]
     text = VALIDATION_TEMPLATE.format(
@@ -274,7 +278,7 @@ def main(argv: list[str] | None = None) -> int:
         conv="\n".join(conv_rows), rate=rate, elastic="\n".join(elastic), tol="\n".join(tol_rows),
         patch_example=examples["patch_test"]["metrics"]["F_error_L2_relative"],
     )
-    report.write_text(text + "\n" + materials + "\n" + coupled)
+    report.write_text(text + "\n" + materials + "\n" + coupled + "\n" + contact)
     log.info("wrote %s in %.0f s", report, elapsed)
     return 0
 
