@@ -37,6 +37,7 @@ TAYLOR_RUNS = {
     "augmented Lagrangian": ("taylor_bar_contact", {"contact": {"method": "augmented_lagrangian",
                                                                 "penetration_tol_m": 1e-9}}),
     "fixed wall, gamma 1.8": ("taylor_bar", {"basis": {"gamma": 1.8}}),
+    "penalty C = 10 m, gamma 1.0": ("taylor_bar_contact", {"basis": {"gamma": 1.0}}),
     "fixed wall, gamma 1.0 (taylor_bar)": ("taylor_bar", None),
 }
 
@@ -136,6 +137,11 @@ candidates' normal motion carries no mass (docs/cases.md, `contact_plane`).
 {table}
 
 ![Taylor bar through contact: gaps and forces of the impact-face nodes](figures/taylor_contact_gaps.png)
+
+At the same gamma the mushroom radius through contact is a few per cent larger than with
+the face held in z: the fixed wall glues the face and pulls on it (tensile support forces
+on face nodes in most steps), the unilateral contact lets the axis and the rim lift off
+(docs/coupled-validation.md). The references of Table 4.2 are unilateral walls.
 
 `examples/upsetting_contact_phases.toml` (quasi-static, a force ramp to 40 kN, then the
 platen held): the contact force equals the platen force to {balance:.1e} (relative) at
