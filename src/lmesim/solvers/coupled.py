@@ -171,6 +171,8 @@ class CoupledProblem:
             where = self._maps[term.name]
             if where.size == data.size and self._identity.get(term.name):
                 data += part  # the term's structure is the pattern itself (the body's, usually)
+            elif where.size * 8 < data.size:
+                np.add.at(data, where, part)  # a small term (contact, convection): its own entries only
             else:
                 data += np.bincount(where, part, minlength=data.size)
         return data
