@@ -229,3 +229,19 @@ def test_the_assembled_sum_of_terms_is_the_derivative_of_the_summed_residual(tmp
         np.testing.assert_allclose(k[:, j], fd, atol=2e-6 * scale, err_msg=f"column {j}")
     np.testing.assert_allclose(k, k.T, atol=1e-12 * scale)
     assert prob.symmetric
+
+
+def test_augmented_lagrangian_gives_up_after_max_updates(tmp_path):
+    from lmesim.physics.terms import AugmentationFailed
+
+    a = _analysis(tmp_path, method=AUGMENTED)
+    term = a.problem.term("contact:floor")
+    state, ctx = _context(a, dt=1e-9)
+    z = _trial(a, scale=1e-6)
+    z[term.u_dofs[:, 1]] = -1e-6  # every candidate 1 um inside
+    prep = term.begin_step(ctx)
+    term.tolerance, term.max_updates = 1e-12, 2
+    value = term.evaluate(z, ctx, prep)
+    assert not term.augment(z, ctx, prep, value) and not term.augment(z, ctx, prep, value)
+    with pytest.raises(AugmentationFailed, match="after 2 augmented-Lagrangian updates"):
+        term.augment(z, ctx, prep, value)

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lmesim.physics.terms import StepContext, Term, TermState, TermValue
+from lmesim.physics.terms import AugmentationFailed, StepContext, Term, TermState, TermValue
 
 PENALTY, AUGMENTED = "penalty", "augmented_lagrangian"
 
@@ -132,8 +132,13 @@ class PlaneContact(Term):
         if self.method != AUGMENTED:
             return True
         g = value.extra["gap"]
-        if float(np.max(-g, initial=0.0)) <= self.tolerance:
+        worst = float(np.max(-g, initial=0.0))
+        if worst <= self.tolerance:
             return True
+        if prep["updates"] >= self.max_updates:
+            raise AugmentationFailed(f"contact {self.label!r}: penetration {worst:.3g} m still above "
+                                     f"penetration_tol_m = {self.tolerance:.3g} m after {self.max_updates} "
+                                     "augmented-Lagrangian updates")
         prep["multiplier"] = value.extra["force"].copy()  # <lambda - k g>
         prep["updates"] += 1
         return False

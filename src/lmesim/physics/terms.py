@@ -77,6 +77,10 @@ class TermValue:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
+class AugmentationFailed(Exception):
+    """A term's augmented-Lagrangian updates reached their limit without satisfying it (the step fails)."""
+
+
 class Term:
     """Base class of the terms of the coupled potential (see the module docstring)."""
 
@@ -109,7 +113,9 @@ class Term:
         return ctx.state.get(self.name, {}), {}
 
     def augment(self, z: np.ndarray, ctx: StepContext, prep: Any, value: TermValue) -> bool:
-        """Augmented-Lagrangian update after Newton converged; True when the term is satisfied."""
+        """Augmented-Lagrangian update after Newton converged; True when the term is satisfied, False
+        after updating its multipliers in ``prep`` (another Newton pass follows); raises
+        :class:`AugmentationFailed` when its updates are exhausted."""
         return True
 
 

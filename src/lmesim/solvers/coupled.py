@@ -30,7 +30,7 @@ import scipy.sparse as sp
 
 from lmesim.core.errors import InputError
 from lmesim.core.fields import FieldStore
-from lmesim.physics.terms import StepContext, Term, TermState
+from lmesim.physics.terms import AugmentationFailed, StepContext, Term, TermState
 from lmesim.physics.thermomechanics import BodyTerms, CoupledBody
 from lmesim.solvers.constraints import Constraints
 from lmesim.solvers.linear import LinearSolver
@@ -241,7 +241,11 @@ class CoupledProblem:
             total += report.iterations
             history += report.history
             z1, values, r = ev.payload
-            done = [t.augment(z1, ctx, p, v) for t, p, v in zip(self.terms, preps, values, strict=True)]
+            try:
+                done = [t.augment(z1, ctx, p, v) for t, p, v in zip(self.terms, preps, values, strict=True)]
+            except AugmentationFailed as exc:
+                raise NewtonFailure(replace(report, reason="diverged", iterations=total,
+                                            message=f"{what}: {exc}")) from None
             if all(done):
                 break
             if total >= settings.max_iterations * 4:
