@@ -30,7 +30,8 @@ CASE = {
 }
 
 OUTPUT = {
-    "field_every": Key(int, 0, "time steps between field frames (0: about 20 frames); the last is always written",
+    "field_every": Key(int, 0, "time steps between field frames (0: about 20 frames); the initial state (step 0) and "
+                 "the last step are always written",
                        non_negative),
     "plots": Key(bool, True, "write PNG plots"),
 }
