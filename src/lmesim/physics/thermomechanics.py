@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from lmesim.assembly.coupled_scatter import scatter_coupled_2d
 from lmesim.assembly.dofs import DofMap
 from lmesim.assembly.pattern import SparsityPattern
 from lmesim.basis.body import BodyBasis
@@ -100,6 +101,8 @@ class CoupledBody:
         self.T_dofs = self.dofmap.dofs("T", 0)  # (n,)
         #: assemble the u-T and T-T blocks (False when every temperature is prescribed)
         self.thermal_blocks = True
+        #: 2D: assemble the three blocks in one fused pass (False: the three forms, for comparison)
+        self.fused = True
         self._values_op = np.ascontiguousarray(sf.values[:, None])  # (nnz, 1)
         self._thermal_op = np.ascontiguousarray(np.column_stack([sf.values, sf.grads]))  # (nnz, 1 + d)
         # residual floors for bodies at rest: a stress of 1e-4 mu on the largest point (N), and the
@@ -229,6 +232,15 @@ class CoupledBody:
     def _tangent_data(self, res: UpdateResult, w: np.ndarray) -> np.ndarray:
         bb, sf, d, pat = self.bb, self.bb.sf, self.dim, self.pattern
         uu = np.ascontiguousarray(w[:, None, None, None, None] * res.A)
+        if self.thermal_blocks and d == 2 and pat.compiled and self.fused:
+            # the three blocks in one pass (assembly/coupled_scatter.py): 2x faster than three forms
+            tt = np.zeros((sf.n_points, 3, 3))
+            tt[:, 0, 0] = w * res.d2WdT2
+            if res.conduction is not None:
+                tt[:, 1:, 1:] = w[:, None, None] * res.conduction.block[:, :2, :2]
+            ut = np.ascontiguousarray(w[:, None, None] * res.dPdT)
+            return scatter_coupled_2d(*pat._adjacency(sf), np.ascontiguousarray(sf.grads), bb.hoop,
+                                      np.ascontiguousarray(sf.values), uu, ut, tt, bool(np.any(bb.hoop)))
         data = pat.vector_data(sf, sf.grads, sf.grads, bb.hoop, bb.hoop, uu, "u")
         if not self.thermal_blocks:  # every temperature is prescribed: only the u-u block is used
             return data

@@ -117,6 +117,8 @@ class CoupledProblem:
                                                         + np.asarray(s[1], np.int64))
         self._identity = {name: bool(m.size == keys.size and np.array_equal(m, np.arange(keys.size)))
                           for name, m in self._maps.items()}
+        # a term whose entries are distinct is added by one indexed addition (no summing of repeats)
+        self._distinct = {name: bool(np.unique(m).size == m.size) for name, m in self._maps.items()}
 
     def set_constraints(self, constraints: Constraints) -> None:
         """Use these constraints from the next step on (a new phase may hold other dofs)."""
@@ -163,19 +165,29 @@ class CoupledProblem:
 
     def tangent_data(self, z: np.ndarray, ctx: StepContext, preps: list, values: list) -> np.ndarray:
         """The full tangent's values (nnz,) in the fixed pattern, the terms' parts summed at their point."""
-        data = np.zeros(self.indices.size)
+        data = None
         for term, prep, value in zip(self.terms, preps, values, strict=True):
             part = term.tangent_data(z, ctx, prep, value)
             if part is None:
                 continue
             where = self._maps[term.name]
+            if data is None:  # the first term (the body) is placed, not added
+                if self._identity.get(term.name):
+                    data = np.array(part, dtype=float)
+                    continue
+                data = np.zeros(self.indices.size)
+                if self._distinct[term.name]:
+                    data[where] = part
+                    continue
             if where.size == data.size and self._identity.get(term.name):
-                data += part  # the term's structure is the pattern itself (the body's, usually)
+                data += part  # the term's structure is the pattern itself
+            elif self._distinct[term.name]:
+                data[where] += part
             elif where.size * 8 < data.size:
                 np.add.at(data, where, part)  # a small term (contact, convection): its own entries only
             else:
                 data += np.bincount(where, part, minlength=data.size)
-        return data
+        return np.zeros(self.indices.size) if data is None else data
 
     def assemble(self, z: np.ndarray, ctx: StepContext, preps: list, values: list) -> sp.csr_matrix:
         """The full tangent (N, N) of the terms at their evaluated point, in the fixed pattern."""
