@@ -57,3 +57,26 @@ def test_coupled_run_counts_simulated_time(tmp_path, capsys):
     assert summary["status"] == "completed"
     err = capsys.readouterr().err
     assert "t = 0 / 5e-07 s" in err  # (a short run ends before tqdm's next refresh)
+
+
+def test_adaptive_bar_shows_no_remaining_time_before_a_few_steps(monkeypatch):
+    """The first steps of a first run carry a minute of kernel compilation: no ETA from them."""
+    import tqdm
+
+    stream = io.StringIO()
+    made = []
+
+    def bar(*args, **kw):
+        made.append(tqdm.std.tqdm(*args, file=stream, mininterval=0, **kw))
+        return made[-1]
+
+    monkeypatch.setattr(tqdm, "tqdm", bar)
+    progress = runner._Progress(_Adaptive(), True)  # noqa: SLF001
+    marks = []
+    for i, t in enumerate([0.0, 1e-4, 2e-4, 3e-4, 4e-4]):
+        progress.on_step(Step(i, t, {"dt": 1e-4, "its": 3}))
+        made[0].refresh()
+        marks.append(stream.getvalue().rsplit("\r", 1)[-1])
+    assert all("<" not in m for m in marks[:3])  # steps 1 and 2: elapsed only
+    assert "<" in marks[-1]  # from the third step on: elapsed<remaining
+    progress.close()

@@ -103,19 +103,28 @@ class _Progress:
         self._redirect.__enter__()
         try:
             if self.span is not None:  # simulated time: the step count is not known in advance
+                # no estimate of the remaining time until a few steps are done: the first ones carry the
+                # kernels' compilation on a first run (a minute) and showed an ETA of 1:32:50
                 self.bar = tqdm(total=self.span, initial=self.time_s, desc=analysis.case.name, unit="s", leave=False,
-                                bar_format="{l_bar}{bar}| t = {n:.4g} / {total:.4g} s [{elapsed}<{remaining}{postfix}]")
+                                bar_format="{l_bar}{bar}| t = {n:.4g} / {total:.4g} s [{elapsed}{postfix}]")
             else:
                 self.bar = tqdm(total=analysis.total_steps, initial=start.index if start is not None else 0,
                                 desc=analysis.case.name, unit="step", leave=False)
         except OSError:  # no terminal to draw on
             self._redirect.__exit__(None, None, None)
 
+    #: steps after which the bar of an adaptive run shows its estimate of the remaining time
+    ETA_AFTER_STEPS = 3
+
     def on_step(self, step: Step) -> None:
         if self.bar is None or step.index == 0:
             return
         try:
             if self.span is not None:
+                self.steps_seen = getattr(self, "steps_seen", 0) + 1
+                if self.steps_seen == self.ETA_AFTER_STEPS:
+                    self.bar.bar_format = ("{l_bar}{bar}| t = {n:.4g} / {total:.4g} s "
+                                           "[{elapsed}<{remaining}{postfix}]")
                 self.bar.update(min(step.time_s, self.span) - self.time_s)
                 self.time_s = min(step.time_s, self.span)
             else:
