@@ -245,3 +245,20 @@ def test_augmented_lagrangian_gives_up_after_max_updates(tmp_path):
     assert not term.augment(z, ctx, prep, value) and not term.augment(z, ctx, prep, value)
     with pytest.raises(AugmentationFailed, match="after 2 augmented-Lagrangian updates"):
         term.augment(z, ctx, prep, value)
+
+
+def test_massless_normal_motion_removes_only_the_normal_mass():
+    """P M P with P = I - n n^T on the candidates: their normal rows and columns vanish, the rest stays."""
+    from lmesim.physics.contact import massless_normal_motion
+
+    rng = np.random.default_rng(2)
+    a = rng.standard_normal((9, 9))
+    mass = sp.csr_matrix(a @ a.T)  # 3 nodes x (u_0, u_1, T)
+    u_dofs = np.array([[0, 1], [3, 4], [6, 7]])
+    out = massless_normal_motion(mass, u_dofs, [(np.array([1]), np.array([0.0, 1.0]))]).toarray()
+    assert np.all(out[4] == 0.0) and np.all(out[:, 4] == 0.0)  # node 1's u_1 carries no mass
+    keep = [0, 1, 2, 3, 5, 6, 7, 8]
+    np.testing.assert_allclose(out[np.ix_(keep, keep)], mass.toarray()[np.ix_(keep, keep)])
+    corner = massless_normal_motion(mass, u_dofs, [(np.array([1]), np.array([0.0, 1.0])),
+                                                    (np.array([1]), np.array([1.0, 0.0]))]).toarray()
+    assert np.all(corner[3:5] == 0.0)  # a corner node of two planes keeps no mass in either direction

@@ -34,6 +34,7 @@ from lmesim.core.schema import REQUIRED, Key, at_least, in_range, label, one_of,
 from lmesim.materials.state import ConstitutiveError, ConstitutiveUpdate
 from lmesim.physics.conditions import BoundaryFlux, Convection
 from lmesim.physics.conduction import boundary_load
+from lmesim.physics.contact import massless_normal_motion
 from lmesim.physics.terms import BoundaryHeat, DeadLoad, Inertia, Term
 from lmesim.physics.thermomechanics import BodyTerm, CoupledBody
 from lmesim.solvers.adaptive import StepControl, march
@@ -350,7 +351,8 @@ class Thermomechanical(CoupledOutputs):
         if dyn["mode"] == "dynamic":
             mass = self.body.mass_matrix(self.material.density_kg_m3, lumped=dyn["mass"] == "lumped")
             if self._contacts:
-                mass = massless_contact(mass, self.body, self._contacts)
+                mass = massless_normal_motion(mass, self.body.u_dofs, [(c.nodes, c.plane.normal)
+                                                                       for c in self._contacts])
         s = case["solver"]
         settings = NewtonSettings(tol=s["newton_tol"], max_iterations=s["max_iterations"],
                                   line_search=s["line_search"])
@@ -478,29 +480,6 @@ class Thermomechanical(CoupledOutputs):
             raise SolverError(f"at t = {acc.state.time_s:.6g} s the material point at X = ("
                               f"{', '.join(f'{v:.4g}' for v in x)}) m reached {hot:.1f} K, at or above the "
                               f"melting temperature {melt:g} K: the model does not hold there")
-
-
-def massless_contact(mass, body: CoupledBody, contacts: list[ContactSpec]):
-    """The mass matrix with no mass on the normal motion of contact candidates (Khenous, Laborde &
-    Renard 2008): with mass there, Newmark's trapezoidal rule makes every impact of a node
-    perfectly elastic, the node bounces off the plane and re-enters it, and energy is lost and
-    made at each change of the active set (the Taylor bar's impact face bounced 49 um in one
-    step and its energy balance missed by 7 % after 5 us). ``M' = P M P`` with ``P`` removing
-    the candidates' displacement along each plane's normal; the candidates' normal motion is
-    quasi-static and the contact force has no inertia to fight."""
-    import scipy.sparse as sp
-
-    proj = sp.identity(body.size, format="lil")
-    for spec in contacts:
-        n = spec.plane.normal
-        for a in spec.nodes:
-            dofs = body.u_dofs[a]
-            block = np.eye(n.size) - np.outer(n, n)
-            for i, di in enumerate(dofs):
-                for j, dj in enumerate(dofs):
-                    proj[di, dj] = block[i, j]
-    proj = proj.tocsr()
-    return (proj.T @ mass @ proj).tocsr()
 
 
 def _at(value: Any, t: float) -> float:

@@ -33,6 +33,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 
 from lmesim.physics.terms import AugmentationFailed, StepContext, Term, TermState, TermValue
 
@@ -156,3 +157,38 @@ class PlaneContact(Term):
         return {"multiplier_N": f.copy() if self.method == AUGMENTED else np.zeros(self.count),
                 "gap_m": g.copy(), "force_N": f.copy(), "max_penetration_m": worst}, \
             {"external_work_J": work, "contact_work_J": work}
+
+
+def massless_normal_motion(mass: sp.csr_matrix, u_dofs: np.ndarray,
+                           candidates: list[tuple[np.ndarray, np.ndarray]]) -> sp.csr_matrix:
+    """The mass matrix (N, N) with no mass on the candidates' motion along their plane's normal.
+
+    Khenous, Laborde & Renard (2008): with mass there, Newmark's trapezoidal rule makes every
+    impact of a node perfectly elastic: the node bounces off the plane and re-enters it, and
+    energy is lost and made at each change of the active set (the Taylor bar's impact face
+    bounced 49 um in one step and its energy balance missed by 7 % after 5 us). ``M' = P M P``
+    with ``P = I - n n^T`` on each candidate's displacement dofs: their normal motion is
+    quasi-static, and the contact force has no inertia to fight.
+
+    u_dofs : (n, d) displacement dofs of every node; candidates : (nodes (k,), unit normal (d,))
+    of each plane
+    """
+    removed: dict[int, np.ndarray] = {}  # node -> sum of n n^T of the planes it is a candidate of
+    for nodes, normal in candidates:
+        for a in np.asarray(nodes, dtype=np.int64):
+            removed[int(a)] = removed.get(int(a), 0.0) + np.outer(normal, normal)
+    n, d = mass.shape[0], u_dofs.shape[1]
+    touched = np.zeros(n, dtype=bool)
+    rows, cols, vals = [], [], []
+    for a, nn in removed.items():
+        dofs = u_dofs[a]
+        touched[dofs] = True
+        rows.append(np.repeat(dofs, d))
+        cols.append(np.tile(dofs, d))
+        vals.append((np.eye(d) - nn).ravel())  # orthogonal planes at a corner remove both motions
+    free = np.flatnonzero(~touched)
+    rows.append(free)
+    cols.append(free)
+    vals.append(np.ones(free.size))
+    proj = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=mass.shape)
+    return (proj.T @ mass @ proj).tocsr()
