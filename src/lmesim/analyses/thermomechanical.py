@@ -10,6 +10,7 @@ and restartable runs. Outputs: :mod:`lmesim.analyses.thermomechanical_outputs`
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Iterator
 from typing import Any, ClassVar
@@ -180,7 +181,7 @@ class Thermomechanical(CoupledOutputs):
         if not hasattr(self, "material"):  # `lmesim check` describes a freshly built analysis (check() not run)
             self.material = build_material(c, c.src)
         return (f"{self.name} ({c['dynamics']['mode']}, thermal {c['thermal']['mode']}), material "
-                f"{self.material.name}, {len(c.bcs)} boundary conditions")
+                f"{self.material.name}, {len(c.bcs)} boundary condition{'s' if len(c.bcs) != 1 else ''}")
 
     @property
     def total_steps(self) -> int:
@@ -445,6 +446,12 @@ class Thermomechanical(CoupledOutputs):
             self.use_phase(ph.name)
             for name, holder in self._holds.items():  # "hold": the platen stays where the phase found it
                 holder["value"] = float(state.z[dict(self._platens)[name]].mean())
+            at_start = k > 0 and abs(state.time_s - ph.start_s) <= 1e-12 * ph.end_s
+            if at_start and not self.problem.dynamic:
+                # the first guess of a quasi-static step extrapolates the last step's motion, which the
+                # new phase's conditions may stop (a platen held after a press: 3 stalls of 25 iterations
+                # at the switch); a phase starts from where the last one ended
+                state = dataclasses.replace(state, v=np.zeros_like(state.v))
             control = StepControl(t["dt_s"], t["dt_min_s"], ph.dt_max_s, t["growth"], t["cut"])
             dt = min(dt, ph.dt_max_s) if dt is not None else None
             if len(self.phases) > 1:
