@@ -102,12 +102,13 @@ def contact_section(out: Path, figdir: Path) -> str:
     out = out / "contact"
     found = taylor_runs(out)
     _gap_figure(found, figdir / "taylor_contact_gaps.png")
-    fixed = found["fixed wall, gamma 1.8"]["metrics"]
-    rows = ["| run | final length, mm | mushroom radius, mm | vs fixed wall at gamma 1.8 | energy residual | largest "
-            "penetration, m | mean penetration after 40 us, m | steps | wall s |",
+    rows = ["| run | final length, mm | mushroom radius, mm | vs the fixed wall at the same gamma | energy residual | "
+            "largest penetration, m | mean penetration after 40 us, m | steps | wall s |",
             "|---|---|---|---|---|---|---|---|---|"]
     for label, f in found.items():
         m, h, s = f["metrics"], f["history"], f["summary"]
+        fixed = found["fixed wall, gamma 1.0 (taylor_bar)" if "gamma 1.0" in label else "fixed wall, gamma 1.8"][
+            "metrics"]
         late = h["time_s"] > 40e-6
         pen = h.get("penetration_m:wall")
         dl = m["final_length_mm"] / fixed["final_length_mm"] - 1
