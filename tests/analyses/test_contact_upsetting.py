@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 
 import numpy as np
+import pytest
 
 import lmesim
 
@@ -95,3 +96,28 @@ def test_contact_force_balances_a_force_driven_platen_and_matches_fixed_supports
     np.testing.assert_allclose(u_c[1:], u_f[1:], rtol=1e-6)
     # the imposed force is what the platen carries
     np.testing.assert_allclose(float(rows_c[-1]["platen_force_N:ram"]), -3.0e4, rtol=1e-9)
+
+
+def test_boundary_series_carries_the_contact_at_the_boundary_points(tmp_path):
+    """fields/boundary.pvd: the contact region's boundary points at their interpolated positions,
+    with the gap to the plane and the pressure; the pressure integrates to the contact force
+    exactly (S_a is the integral of N_a), and where the face presses the gap is ~0."""
+    from lmesim.app.runner import prepare
+    from lmesim.io.case import load_case
+
+    path = tmp_path / "c.toml"
+    path.write_text(BASE + CONTACT)
+    summary = lmesim.run_case(path, tmp_path / "run")
+    fields = tmp_path / "run" / "fields"
+    assert (fields / "boundary.pvd").is_file()
+    assert len(list(fields.glob("boundary_*.vtu"))) == len(list(fields.glob("points_*.vtu")))
+    a = prepare(load_case(path))
+    last = None
+    for last in a.steps():  # noqa: B007 - the final step is the one wanted
+        pass
+    frame = a.frame(last)
+    term = a.problem.term("contact:anvil")
+    p = frame.boundary_data["contact_pressure_Pa"]
+    assert np.dot(term.boundary.weight, p) == pytest.approx(summary["metrics"]["contact_force_N"], rel=1e-10)
+    assert np.abs(frame.boundary_data["contact_gap_m"]).max() < 1e-9  # the flat face on the plane
+    assert frame.boundary.shape == (term.boundary.size, 2)

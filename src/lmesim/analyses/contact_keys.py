@@ -127,8 +127,8 @@ def contact_term(analysis, spec: ContactSpec) -> PlaneContact:
     idx, X = spec.nodes, disc.nodes[spec.nodes]
     size = float(np.ptp(disc.nodes, axis=0).max())
     mask = boundary_point_mask(disc, bc["region"])
-    surface = BoundaryBasis.build(disc, analysis.bb.boundary, mask).nodal_surface()[idx] if mask.any() \
-        else np.zeros(idx.size)
+    boundary = BoundaryBasis.build(disc, analysis.bb.boundary, mask) if mask.any() else None
+    surface = boundary.nodal_surface()[idx] if boundary is not None else np.zeros(idx.size)
     E = analysis.material.young_Pa
     if bc["penalty"] == "nodal":
         stiffness = np.full(idx.size, bc["penalty_C_m"] * E * (2.0 * np.pi if disc.kind == "axisymmetric" else 1.0))
@@ -141,8 +141,10 @@ def contact_term(analysis, spec: ContactSpec) -> PlaneContact:
         stiffness = k_s * surface
     tol = bc["penetration_tol_m"] or DEFAULT_TOL_PER_SIZE * size
     body = analysis.body
-    return PlaneContact(bc["name"], spec.plane, idx, X, body.u_dofs[idx], stiffness, surface, bc["method"], tol,
+    term = PlaneContact(bc["name"], spec.plane, idx, X, body.u_dofs[idx], stiffness, surface, bc["method"], tol,
                         bc["max_updates"])
+    term.boundary = boundary  # the region's boundary points, for the frames' boundary series
+    return term
 
 
 def _spacing(X: np.ndarray) -> float:

@@ -231,11 +231,33 @@ class CoupledOutputs(MeshAnalysis):
                 force[t.nodes] += ts["force_N"]
                 pressure[t.nodes] += np.divide(ts["force_N"], t.surface, out=np.zeros(t.count), where=t.surface > 0)
             node_data.update(contact_gap_m=gap, contact_force_N=force, contact_pressure_Pa=pressure)
+            boundary, boundary_data = self._contact_boundary(st, contacts, pressure)
+        else:
+            boundary, boundary_data = None, {}
         point_data = {k: v for k, v in pv.items()}
         point_data["reference_position_m"] = disc.points.x
         point_data["weight_m3"] = disc.points.weight
         return FieldFrame(step.time_s, disc.points.x + u_pts, point_data, disc.nodes + u_nodes, disc.simplices,
-                          node_data)
+                          node_data, boundary, boundary_data)
+
+    def _contact_boundary(self, st: CoupledState, contacts: list, pressure: np.ndarray
+                          ) -> tuple[np.ndarray | None, dict[str, np.ndarray]]:
+        """The contact regions' boundary points at their current (interpolated) positions, with the
+        interpolated gap to their plane (m) and the nodal pressure interpolated there (Pa)."""
+        u, _ = self.body.split(st.z)
+        xs, gaps, pressures = [], [], []
+        for t in contacts:
+            b = getattr(t, "boundary", None)
+            if b is None:
+                continue
+            x = b.current(u)["x"]
+            xs.append(x)
+            gaps.append((x - t.plane.position(st.time_s)) @ t.plane.normal)
+            pressures.append(b.matrix() @ pressure)
+        if not xs:
+            return None, {}
+        return np.concatenate(xs), {"contact_gap_m": np.concatenate(gaps),
+                                    "contact_pressure_Pa": np.concatenate(pressures)}
 
     # -- metrics -------------------------------------------------------------------------
     def metrics(self, last: Step | None) -> dict[str, float]:

@@ -21,6 +21,9 @@ class FieldFrame:
     node_data : {name: (n,) or (n, c)} nodal fields
     points : (m, d) material-point positions, m
     point_data : {name: (m,), (m, c) or (m, 3, 3)} material-point fields
+    boundary : (g, d) positions of boundary points, m (None: no boundary output), e.g. the
+        boundary quadrature points of a contact region at their current positions
+    boundary_data : {name: (g,) or (g, c)} fields at the boundary points
     """
 
     time_s: float
@@ -29,6 +32,8 @@ class FieldFrame:
     nodes: np.ndarray | None = None
     simplices: np.ndarray | None = None
     node_data: dict[str, np.ndarray] = field(default_factory=dict)
+    boundary: np.ndarray | None = None
+    boundary_data: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 @dataclass

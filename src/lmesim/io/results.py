@@ -92,7 +92,7 @@ def _owned_files(root: Path) -> list[Path]:
     return listed
 
 
-_FRAME = re.compile(r"^(nodes|points)_(\d{5})\.vtu$")
+_FRAME = re.compile(r"^(nodes|points|boundary)_(\d{5})\.vtu$")
 
 
 @dataclass(frozen=True)
@@ -126,7 +126,7 @@ class RunDirectory:
         self.columns = ["time_s", *columns]
         self.fields = self.root / "fields"
         self.plots = self.root / "plots"
-        self._frames: dict[str, list[tuple[float, str]]] = {"nodes": [], "points": []}
+        self._frames: dict[str, list[tuple[float, str]]] = {"nodes": [], "points": [], "boundary": []}
         self.rows: list[list[float]] = []
         if resume is not None:
             self._resume(resume)
@@ -154,7 +154,7 @@ class RunDirectory:
             header = io.StringIO()
             csv.writer(header).writerow(self.columns)
             self._history.write(header.getvalue().encode())
-        self._vtu = {"nodes": VTUWriter(), "points": VTUWriter()}
+        self._vtu = {"nodes": VTUWriter(), "points": VTUWriter(), "boundary": VTUWriter()}
         self.started = time.perf_counter()
         self._last_flush = time.perf_counter()
 
@@ -213,7 +213,7 @@ class RunDirectory:
     def _kept_frames(self, frames: int) -> dict[str, list[tuple[float, str]]]:
         """The .pvd entries of the first ``frames`` frames (OutputError when the series holds fewer)."""
         out: dict[str, list[tuple[float, str]]] = {}
-        for series in ("nodes", "points"):
+        for series in ("nodes", "points", "boundary"):
             pvd = self.fields / f"{series}.pvd"
             entries = _read_pvd(pvd) if pvd.is_file() else []
             kept = [(t, name) for t, name in entries if (m := _FRAME.match(name)) and int(m.group(2)) < frames]
@@ -274,7 +274,8 @@ class RunDirectory:
         return np.asarray(self.rows, dtype=float).reshape(-1, len(self.columns))
 
     def write_frame(self, frame: FieldFrame) -> None:
-        """One frame: nodes with the triangulation (when given) and material points, as VTU.
+        """One frame: nodes with the triangulation (when given), material points and boundary points
+        (when given), as VTU.
 
         The geometry is encoded once while it does not change (:class:`~lmesim.io.vtu.VTUWriter`)
         and each ``.pvd`` series gets one line appended, so a frame costs about its fields.
@@ -292,6 +293,12 @@ class RunDirectory:
         self._vtu["points"].write(self.fields / pname, _pad3(frame.points), "vertex", None,
                                   _vtk_arrays(frame.point_data))
         self._add_to_series("points", frame.time_s, pname)
+        if frame.boundary is not None:
+            bname = f"boundary_{index:05d}.vtu"
+            self._own(f"fields/{bname}")
+            self._vtu["boundary"].write(self.fields / bname, _pad3(frame.boundary), "vertex", None,
+                                        _vtk_arrays(frame.boundary_data))
+            self._add_to_series("boundary", frame.time_s, bname)
 
     def _add_to_series(self, series: str, time_s: float, name: str) -> None:
         """Record a frame in ``<series>.pvd``: one DataSet line appended before the closing tags."""
