@@ -341,6 +341,7 @@ class ReducedFactor:
         self.scale = np.empty_like(scale)
         self.scale[reduced.order] = scale
         self._norm: float | None = None
+        self._upper_csr: sp.csr_matrix | None = None
         self._handle: PardisoHandle | None = None
         self._generation = 0
         self._lu = None
@@ -364,7 +365,9 @@ class ReducedFactor:
             return self._generic_matrix @ x
         if r.backend == "superlu":
             return sp.csc_matrix((self._values, r.index, r.pointer), shape=(r.n, r.n)) @ x
-        u = sp.csr_matrix((self._values, r.index, r.pointer), shape=(r.n, r.n))
+        if self._upper_csr is None:  # built once per factor: the values do not change
+            self._upper_csr = sp.csr_matrix((self._values, r.index, r.pointer), shape=(r.n, r.n))
+        u = self._upper_csr
         if not r.upper:
             return u @ x
         d = self._values[r._diag]
@@ -384,11 +387,20 @@ class ReducedFactor:
             self._norm = float(rows.max(initial=0.0))
         return self._norm
 
-    def _relative_residual(self, b: np.ndarray, y: np.ndarray) -> tuple[float, np.ndarray]:
-        """``|b - A y| / (|A| |y| + |b|)`` (inf-norms) and the residual."""
+    def _relative_residual(self, b: np.ndarray, y: np.ndarray, tol: float | None = None) -> tuple[float, np.ndarray]:
+        """``|b - A y| / (|A| |y| + |b|)`` (inf-norms) and the residual.
+
+        With ``tol``, ``|A|_inf`` is first bounded below by 1 (the scaled matrix has a unit
+        diagonal, so its row sums are at least 1): a residual that passes with the bound passes
+        with the norm, and the norm (two sums over the factor's entries) is computed only when
+        it does not.
+        """
         res = b - self._matvec(y)
-        scale = self._inf_norm() * float(np.abs(y).max(initial=0.0)) + float(np.abs(b).max(initial=0.0))
         err = float(np.abs(res).max(initial=0.0))
+        y_max, b_max = float(np.abs(y).max(initial=0.0)), float(np.abs(b).max(initial=0.0))
+        if tol is not None and self._norm is None and err <= tol * (y_max + b_max):
+            return (err / (y_max + b_max) if y_max + b_max > 0.0 else err), res
+        scale = self._inf_norm() * y_max + b_max
         return (err / scale if scale > 0.0 else err), res
 
     # -- solve -------------------------------------------------------------------------------
@@ -421,7 +433,7 @@ class ReducedFactor:
             raise SolverError(f"{what}: {exc}") from None
         if not np.all(np.isfinite(y)):
             raise SolverError(f"{what}: the solution is not finite (singular or ill-posed system)")
-        err, _ = self._relative_residual(b, y)
+        err, _ = self._relative_residual(b, y, tol)
         if err > tol:
             raise SolverError(f"{what}: linear solve residual {err:.2e} (relative) exceeds {tol:g}: "
                               "the system is singular or too ill-conditioned")
