@@ -17,7 +17,8 @@ class _Adaptive:
         return f"dt = {step.state['dt']:.3g} s, {step.state['its']} Newton it."
 
 
-def test_adaptive_bar_counts_simulated_time(monkeypatch):
+def _recorded_bars(monkeypatch) -> tuple[io.StringIO, list]:
+    """tqdm bars drawn into one stream at every update; returns (stream, the bars made)."""
     import tqdm
 
     stream = io.StringIO()
@@ -28,6 +29,11 @@ def test_adaptive_bar_counts_simulated_time(monkeypatch):
         return made[-1]
 
     monkeypatch.setattr(tqdm, "tqdm", bar)
+    return stream, made
+
+
+def test_adaptive_bar_counts_simulated_time(monkeypatch):
+    stream, made = _recorded_bars(monkeypatch)
     progress = runner._Progress(_Adaptive(), True)  # noqa: SLF001
     times = [0.0, 1e-4, 3e-4, 7e-4, 1e-3]
     for i, t in enumerate(times):
@@ -61,16 +67,7 @@ def test_coupled_run_counts_simulated_time(tmp_path, capsys):
 
 def test_adaptive_bar_shows_no_remaining_time_before_a_few_steps(monkeypatch):
     """The first steps of a first run carry a minute of kernel compilation: no ETA from them."""
-    import tqdm
-
-    stream = io.StringIO()
-    made = []
-
-    def bar(*args, **kw):
-        made.append(tqdm.std.tqdm(*args, file=stream, mininterval=0, **kw))
-        return made[-1]
-
-    monkeypatch.setattr(tqdm, "tqdm", bar)
+    stream, made = _recorded_bars(monkeypatch)
     progress = runner._Progress(_Adaptive(), True)  # noqa: SLF001
     marks = []
     for i, t in enumerate([0.0, 1e-4, 2e-4, 3e-4, 4e-4]):
