@@ -103,3 +103,13 @@ def test_a_box_that_catches_no_boundary_point_is_one_line_naming_the_bc(tmp_path
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1
     assert "[[bc]] #2" in err and "region" in err and "no boundary quadrature point" in err
+
+
+def test_check_verbose_names_phases_contact_method_and_platen_drive(capsys):
+    from lmesim.app.examples import examples_dir
+
+    assert main(["check", "-v", str(examples_dir() / "upsetting_contact_phases.toml")]) == 0
+    out = capsys.readouterr()
+    text = out.out + out.err
+    assert "contact_plane on z_min: 6 node(s)" in text and "augmented_lagrangian, nodal C = 10 m" in text
+    assert "phases press; 'ram', force-driven" in text and "phases hold; 'ram', held" in text

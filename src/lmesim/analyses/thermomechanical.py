@@ -466,6 +466,29 @@ class Thermomechanical(CoupledOutputs):
                                                          "next_dt": acc.next_dt, "phase": k + 1})
                 state, first, dt = acc.state, acc.index + 1, acc.next_dt
 
+    def condition_report(self) -> list[str]:
+        """The shared report (nodes, area per [[bc]]), with each condition's phases and drive."""
+        detail: dict[str, str] = {}
+        for bc in self.case.bcs:
+            parts = []
+            if bc.get("phases"):
+                parts.append(f"phases {', '.join(bc['phases'])}")
+            if bc["type"] == "contact_plane":
+                form = (f"nodal C = {bc['penalty_C_m']:g} m" if bc["penalty"] == "nodal"
+                        else f"surface {bc['stiffness_Pa_m'] or 'E / h':} N/m^3")
+                parts.append(f"{bc['method']}, {form}")
+            elif bc["type"] == "rigid_platen":
+                drive = ("force-driven" if bc["force_N"] is not None
+                         else "held" if bc["displacement_m"] == "hold" else "displacement-driven")
+                parts.append(f"{bc['name']!r}, {drive}")
+            if parts:
+                detail[bc["where"]] = "; ".join(parts)
+        out = []
+        for line in super().condition_report():  # each line starts with its [[bc]]'s "where"
+            where = " ".join(line.split(" ", 2)[:2])
+            out.append(f"{line}; {detail[where]}" if where in detail else line)
+        return out
+
     def locate(self, q_index: int) -> str:
         """Describe the reduced unknown q_index: field, node and reference position."""
         body = self.body
