@@ -87,3 +87,24 @@ def table_knots(bcs: list[dict[str, Any]]) -> np.ndarray:
     knots = [float(v) for bc in bcs for value in bc.values() if isinstance(value, dict) and "times_s" in value
              for v in value["times_s"] if isinstance(v, int | float)]
     return np.unique(np.asarray(knots, dtype=float))
+
+
+def condition_details(bcs: list[dict[str, Any]]) -> dict[str, str]:
+    """What ``lmesim check -v`` adds per coupled [[bc]] (by its "where"): its phases, a contact's
+    method and penalty, a platen's name and drive."""
+    detail: dict[str, str] = {}
+    for bc in bcs:
+        parts = []
+        if bc.get("phases"):
+            parts.append(f"phases {', '.join(bc['phases'])}")
+        if bc["type"] == "contact_plane":
+            form = (f"nodal C = {bc['penalty_C_m']:g} m" if bc["penalty"] == "nodal"
+                    else f"surface {bc['stiffness_Pa_m'] or 'E / h'} N/m^3")
+            parts.append(f"{bc['method']}, {form}")
+        elif bc["type"] == "rigid_platen":
+            drive = ("force-driven" if bc["force_N"] is not None
+                     else "held" if bc["displacement_m"] == "hold" else "displacement-driven")
+            parts.append(f"{bc['name']!r}, {drive}")
+        if parts:
+            detail[bc["where"]] = "; ".join(parts)
+    return detail

@@ -23,7 +23,7 @@ from lmesim.analyses.common import BASIS, GEOMETRY, PROBE, REGION
 from lmesim.analyses.contact_keys import CONTACT_PLANE, ContactSpec, check_contact, contact_term
 from lmesim.analyses.material_keys import MATERIAL
 from lmesim.analyses.material_point import build_material
-from lmesim.analyses.phases import PHASE, PHASES_KEY, phase_at, phase_list, table_knots
+from lmesim.analyses.phases import PHASE, PHASES_KEY, condition_details, phase_at, phase_list, table_knots
 from lmesim.analyses.solver_keys import DIRECT_DOC, linear_solver_choice
 from lmesim.analyses.thermal import THERMAL_BCS
 from lmesim.analyses.thermomechanical_outputs import CoupledOutputs
@@ -468,21 +468,7 @@ class Thermomechanical(CoupledOutputs):
 
     def condition_report(self) -> list[str]:
         """The shared report (nodes, area per [[bc]]), with each condition's phases and drive."""
-        detail: dict[str, str] = {}
-        for bc in self.case.bcs:
-            parts = []
-            if bc.get("phases"):
-                parts.append(f"phases {', '.join(bc['phases'])}")
-            if bc["type"] == "contact_plane":
-                form = (f"nodal C = {bc['penalty_C_m']:g} m" if bc["penalty"] == "nodal"
-                        else f"surface {bc['stiffness_Pa_m'] or 'E / h':} N/m^3")
-                parts.append(f"{bc['method']}, {form}")
-            elif bc["type"] == "rigid_platen":
-                drive = ("force-driven" if bc["force_N"] is not None
-                         else "held" if bc["displacement_m"] == "hold" else "displacement-driven")
-                parts.append(f"{bc['name']!r}, {drive}")
-            if parts:
-                detail[bc["where"]] = "; ".join(parts)
+        detail = condition_details(self.case.bcs)
         out = []
         for line in super().condition_report():  # each line starts with its [[bc]]'s "where"
             where = " ".join(line.split(" ", 2)[:2])
