@@ -121,3 +121,60 @@ def test_boundary_series_carries_the_contact_at_the_boundary_points(tmp_path):
     assert np.dot(term.boundary.weight, p) == pytest.approx(summary["metrics"]["contact_force_N"], rel=1e-10)
     assert np.abs(frame.boundary_data["contact_gap_m"]).max() < 1e-9  # the flat face on the plane
     assert frame.boundary.shape == (term.boundary.size, 2)
+
+
+def test_contact_work_of_an_augmented_lagrangian_closes_the_energy_balance(tmp_path):
+    """An elastic square pressed onto a rigid plane (planar, augmented Lagrangian): the Uzawa
+    updates move the body by the penetration they remove, under the full contact force; the
+    contact's work must follow (the last step's f^2 / 2k of a rigid constraint missed the balance
+    by 4.8 %, the energy of the stiff penalty spring standing in for a rigid wall's zero)."""
+    text = PLANAR_ELASTIC
+    path = tmp_path / "planar.toml"
+    path.write_text(text)
+    summary = lmesim.run_case(path, tmp_path / "run")
+    assert summary["status"] == "completed"
+    assert summary["metrics"]["contact_force_N"] == pytest.approx(1000.0, rel=1e-8)
+    assert summary["energy_balance"]["relative_residual"] < 1e-4  # measured 1.1e-5
+
+
+PLANAR_ELASTIC = """
+[case]
+name = "planar"
+analysis = "thermomechanical"
+
+[geometry]
+shape = "rectangle"
+origin_m = [0.0, 0.0]
+size_m = [0.01, 0.01]
+divisions = [4, 4]
+points_per_simplex = 1
+
+[material]
+preset = "P265GH_table_4_3"
+
+[time]
+end_s = 1.0
+dt_s = 0.25
+
+[output]
+plots = false
+
+[[bc]]
+type = "contact_plane"
+name = "floor"
+region = "y_min"
+point_m = [0.0, 0.0]
+normal = [0.0, 1.0]
+
+[[bc]]
+type = "rigid_platen"
+region = "y_max"
+name = "ram"
+component = "y"
+force_N = -1000.0
+
+[[bc]]
+type = "displacement"
+region = {box = [[0.0, 0.0], [0.0, 0.01]]}
+x_m = 0.0
+"""

@@ -148,12 +148,23 @@ class PlaneContact(Term):
         f, g = value.extra["force"], value.extra["gap"]
         before = ctx.state[self.name]
         worst = max(float(before.get("max_penetration_m", 0.0)), float(np.max(-g, initial=0.0)))
-        # work of the plane on the body: minus the change of the stored contact energy f^2 / (2 k)
-        # (exact for the penalty, lambda = 0), plus the work of the plane's own motion (trapezoidal)
+        # work of the plane on the body, sum_a int f_a d(x_a . n), per node: in contact at both ends
+        # of the step, the trapezoid 0.5 (f_n + f_n+1) times the node's normal motion (a multiplier
+        # carries the force over a penetration that barely changes); entering or leaving the plane,
+        # the force law of the step start f(g) = <lambda_n - k g> integrated exactly,
+        # (f(g_n)^2 - f(g_n+1)^2) / (2 k), plus the plane's motion (trapezoidal): a trapezoid would
+        # credit a leaving node with its force over its whole rebound (+5.8 J in one step of the
+        # Taylor bar). For the penalty (lambda = 0) both are the exact -d(k g^2 / 2).
+        k = self.stiffness
         f0 = before["force_N"]
-        stored = float(np.sum((f**2 - f0**2) / (2.0 * self.stiffness)))
+        lam0 = before["multiplier_N"] if self.method == AUGMENTED else np.zeros(self.count)
+        g0 = self.gaps(ctx.z_n, ctx.t0)
         moved = float((self.plane.position(ctx.t1) - self.plane.position(ctx.t0)) @ self.plane.normal)
-        work = -stored + 0.5 * float(np.sum(f0 + f)) * moved
+        both = (f0 > 0.0) & (f > 0.0)
+        trapezoid = 0.5 * (f0 + f) * (g - g0 + moved)
+        exact = (np.maximum(lam0 - k * g0, 0.0) ** 2 - np.maximum(lam0 - k * g, 0.0) ** 2) / (2.0 * k) \
+            + 0.5 * (f0 + f) * moved
+        work = float(np.sum(np.where(both, trapezoid, exact)))
         return {"multiplier_N": f.copy() if self.method == AUGMENTED else np.zeros(self.count),
                 "gap_m": g.copy(), "force_N": f.copy(), "max_penetration_m": worst}, \
             {"external_work_J": work, "contact_work_J": work}
