@@ -262,3 +262,20 @@ def test_massless_normal_motion_removes_only_the_normal_mass():
     corner = massless_normal_motion(mass, u_dofs, [(np.array([1]), np.array([0.0, 1.0])),
                                                     (np.array([1]), np.array([1.0, 0.0]))]).toarray()
     assert np.all(corner[3:5] == 0.0)  # a corner node of two planes keeps no mass in either direction
+
+
+def test_nodal_and_surface_penalty_stiffness_follow_eqs_4_2_and_5_10(tmp_path):
+    """Axisymmetric nodal form: k = 2 pi C E (the thesis's C E per radian, eq. 4.2, on lmesim's
+    whole-ring forces); surface form: k = k_S S_a (eq. 5.10), S_a the nodal surface of the face."""
+    a = _analysis(tmp_path)
+    term = a.problem.term("contact:floor")
+    E = 200e9  # P265GH_table_4_3 (formulation notes section 3)
+    assert a.material.young_Pa == E
+    np.testing.assert_allclose(term.stiffness, 2 * np.pi * 10.0 * E, rtol=1e-15)
+    text = (tmp_path / "terms.toml").read_text().replace('method = "penalty"', 'method = "penalty"\npenalty = '
+                                                          '"surface"\nstiffness_Pa_m = 3e13')
+    (tmp_path / "surface.toml").write_text(text)
+    b = prepare(load_case(tmp_path / "surface.toml"))
+    surf = b.problem.term("contact:floor")
+    np.testing.assert_allclose(surf.stiffness, 3e13 * surf.surface, rtol=1e-15)
+    assert surf.surface.sum() == pytest.approx(np.pi * 0.004**2, rel=1e-12)

@@ -105,15 +105,14 @@ def check_contact(analysis, bc: dict[str, Any], used: set[str]) -> ContactSpec:
                          "axis (normal = [0, 1] or [0, -1])")
     motion = time_value(bc["displacement_m"], f"{where} displacement_m", case.src)
     idx = np.flatnonzero(nodes_in)
-    X = disc.nodes[idx]
     size = float(np.ptp(disc.nodes, axis=0).max())
-    gap0 = (X - point) @ normal - (motion(0.0) if callable(motion) else motion)
-    all_gaps = (disc.nodes - point) @ normal - (motion(0.0) if callable(motion) else motion)
+    moving = callable(motion)
+    all_gaps = (disc.nodes - point) @ normal - (motion(0.0) if moving else motion)  # (n,) at t = 0, m
+    gap0 = all_gaps[idx]
     if all_gaps.min() < -1e-9 * size:
         worst = int(np.argmin(all_gaps))
         raise case.error(f"{where}: the body starts {-all_gaps.min():.3g} m inside the rigid plane (node at "
                          f"{disc.nodes[worst].tolist()} m): move point_m or flip normal")
-    moving = callable(motion)
     if not moving and gap0.min() > size:
         raise case.error(f"{where}: the plane misses the body: the nearest node of region {bc['region']!r} is "
                          f"{gap0.min():.3g} m away, more than the body's size, and the plane does not move")

@@ -29,8 +29,11 @@ import numpy as np
 
 from lmesim.analyses.base import CheckpointValue, Step
 from lmesim.analyses.common import MeshAnalysis, nodal_average
+from lmesim.analyses.contact_keys import MAX_HISTORY_NODES
+from lmesim.analyses.phases import phase_at
 from lmesim.core.errors import InputError
 from lmesim.core.outputs import FieldFrame, PlotRequest
+from lmesim.physics.contact import PlaneContact
 from lmesim.physics.elasticity import von_mises
 from lmesim.solvers.coupled import ENERGY_KEYS, CoupledState
 
@@ -139,9 +142,7 @@ class CoupledOutputs(MeshAnalysis):
                 + [f"{q}:{n}" for n in platens for q in ("platen_u_m", "platen_force_N")]
                 + self._contact_columns())
 
-    def _contact_terms(self) -> list:
-        from lmesim.physics.contact import PlaneContact
-
+    def _contact_terms(self) -> list[PlaneContact]:
         return [t for t in self.problem.terms if isinstance(t, PlaneContact)]
 
     def _contact_columns(self) -> list[str]:
@@ -153,9 +154,7 @@ class CoupledOutputs(MeshAnalysis):
                 cols += [f"{q}:{n}:{j}" for j in range(term.count) for q in ("contact_gap_m", "contact_force_N")]
         return cols
 
-    def _contact_history_nodes(self, term) -> bool:
-        from lmesim.analyses.contact_keys import MAX_HISTORY_NODES
-
+    def _contact_history_nodes(self, term: PlaneContact) -> bool:
         bc = next(b for b in self.case.bcs if b["type"] == "contact_plane" and b["name"] == term.label)
         return bool(bc["history_nodes"]) and term.count <= MAX_HISTORY_NODES
 
@@ -362,8 +361,6 @@ class CoupledOutputs(MeshAnalysis):
         dt = float(state["dt_s"])
         terms = self.problem.body.evaluate(st.store, st.z, max(dt, 1e-300), None, tangent=False) \
             if int(state["step"]) > 0 else None
-        from lmesim.analyses.phases import phase_at
-
         k = phase_at(self.phases, st.time_s)
         self.use_phase(self.phases[k].name)
         return Step(int(state["step"]), st.time_s, {"state": st, "report": None, "dt": dt, "cuts": 0, "terms": terms,

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import logging
 import re
 from pathlib import Path
@@ -53,7 +54,7 @@ def _contact_case(example: str, overrides: dict | None, tmp: Path) -> Path:
         text, n = re.subn(rf"(?m)^{key} = .*$", f"{key} = {literal}", text)
         if not n:
             text = text.replace('type = "contact_plane"', f'type = "contact_plane"\n{key} = {literal}')
-    path = tmp / f"{example}_{abs(hash(text)) % 10**8}.toml"
+    path = tmp / f"{example}_{hashlib.sha1(text.encode()).hexdigest()[:8]}.toml"
     path.write_text(text)
     return path
 

@@ -86,6 +86,8 @@ class Term:
 
     name: str = "term"
     symmetric: ClassVar[bool] = True
+    #: whether :meth:`evaluate` reports a ``force`` on the body (a load whose work the balance counts)
+    applies_force: ClassVar[bool] = False
 
     def structure(self) -> tuple[np.ndarray, np.ndarray] | None:
         """(rows, cols) (k,), (k,) of the tangent entries the term writes, full dof indices; None: none."""
@@ -126,6 +128,7 @@ class DeadLoad(Term):
     """
 
     name = "dead_load"
+    applies_force = True
 
     def __init__(self, load: Callable[[float], np.ndarray], u_mask: np.ndarray):
         self.load = load
@@ -220,10 +223,6 @@ class BoundaryHeat(Term):
             self._pair = self._pair.ravel()
             self._point, self._product = np.concatenate(pts), np.concatenate(prod)
             self._rows, self._cols = T_dofs[keys // n], T_dofs[keys % n]
-
-    @property
-    def active(self) -> bool:
-        return bool(self.fluxes or self.convection)
 
     def structure(self):
         return (self._rows, self._cols) if self.convection else None

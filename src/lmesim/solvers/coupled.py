@@ -165,29 +165,19 @@ class CoupledProblem:
 
     def tangent_data(self, z: np.ndarray, ctx: StepContext, preps: list, values: list) -> np.ndarray:
         """The full tangent's values (nnz,) in the fixed pattern, the terms' parts summed at their point."""
-        data = None
+        data = np.zeros(self.indices.size)
         for term, prep, value in zip(self.terms, preps, values, strict=True):
             part = term.tangent_data(z, ctx, prep, value)
             if part is None:
                 continue
             where = self._maps[term.name]
-            if data is None:  # the first term (the body) is placed, not added
-                if self._identity.get(term.name):
-                    data = np.array(part, dtype=float)
-                    continue
-                data = np.zeros(self.indices.size)
-                if self._distinct[term.name]:
-                    data[where] = part
-                    continue
-            if where.size == data.size and self._identity.get(term.name):
+            if self._identity[term.name]:
                 data += part  # the term's structure is the pattern itself
             elif self._distinct[term.name]:
-                data[where] += part
-            elif where.size * 8 < data.size:
-                np.add.at(data, where, part)  # a small term (contact, convection): its own entries only
+                data[where] += part  # one indexed addition (the body's, when other terms add entries)
             else:
-                data += np.bincount(where, part, minlength=data.size)
-        return np.zeros(self.indices.size) if data is None else data
+                np.add.at(data, where, part)  # repeated entries summed
+        return data
 
     def assemble(self, z: np.ndarray, ctx: StepContext, preps: list, values: list) -> sp.csr_matrix:
         """The full tangent (N, N) of the terms at their evaluated point, in the fixed pattern."""
@@ -318,7 +308,7 @@ class CoupledProblem:
         ctx = replace(ctx, t1=state.time_s)
         out = np.zeros(self.body.size)
         for term in self.terms:
-            if term.name in ("body", "inertia"):
+            if not term.applies_force:
                 continue
             value = term.evaluate(state.z, ctx, term.begin_step(ctx))
             if value.force is not None:
