@@ -7,8 +7,14 @@ always allowed. SI units: kg/m^3, W/(m K), J/(kg K), Pa, 1/K, K.
 
 from __future__ import annotations
 
+import dataclasses
+import logging
+
 from lmesim.core.case import Case
 from lmesim.core.schema import Key, in_range, non_negative, one_of, positive
+from lmesim.materials.material import Material
+
+logger = logging.getLogger(__name__)
 
 MATERIAL = {
     "preset": Key(str, None, "shipped material (docs/materials.md); the keys below override it"),
@@ -19,7 +25,11 @@ MATERIAL = {
     "young_Pa": Key(float, None, "Young's modulus, Pa", positive),
     "poisson": Key(float, None, "Poisson's ratio, in (-1, 0.5)", in_range(-1.0, 0.5)),
     "expansion_1_K": Key(float, None, "linear thermal expansion coefficient alpha, 1/K"),
-    "reference_temperature_K": Key(float, None, "stress-free reference temperature T_r, K", positive),
+    "reference_temperature_K": Key(float, None, "reference temperature T_r of the free energy and of c_E, K "
+                                   "(the material-point driver's stress-free temperature)", positive),
+    "stress_free_temperature_K": Key(float, None, "temperature at which the given geometry is free of thermal "
+                                     "strain, K (default: [initial] temperature_K, a hot start in equilibrium)",
+                                     positive),
     "modulus_temperature_coefficient_1_K": Key(float, None, "c_E in E(T) = E (1 - c_E (T - T_r)), 1/K",
                                                non_negative),
     "dissipated_fraction": Key(float, None, "dissipated share of the rate-independent plastic work, [0, 1] "
@@ -35,6 +45,10 @@ MATERIAL = {
 }
 
 ALWAYS = ("preset", "name")
+
+#: keys only a body with an initial temperature field reads (the material-point driver starts
+#: from free thermal expansion at T_r instead)
+BODY_ONLY = ("stress_free_temperature_K",)
 
 
 def fill_from_preset(case: Case, keys: tuple[str, ...]) -> None:
@@ -61,3 +75,19 @@ def require(case: Case, keys: tuple[str, ...]) -> None:
         if case["material"].get(key) is None:
             raise case.error(f"[material] {key} is required for analysis {case.analysis!r} "
                              f"({MATERIAL[key].doc})")
+
+
+def with_stress_free_temperature(material: Material, case: Case) -> Material:
+    """The material with its stress-free temperature: ``[material] stress_free_temperature_K`` or the
+    initial temperature (a hot body given in its hot shape starts in equilibrium).
+
+    A case that names a stress-free temperature other than the initial one starts with a thermal
+    strain ``3 alpha (T0 - T_sf)`` on purpose: that is logged as a warning.
+    """
+    T0 = case["initial"]["temperature_K"]
+    given = case["material"].get("stress_free_temperature_K")
+    if given is not None and given != T0 and material.expansion_1_K != 0.0:
+        logger.warning("%s: [material] stress_free_temperature_K = %g K differs from [initial] temperature_K = "
+                       "%g K: the body starts with a thermal strain of %.3g %% and is not in equilibrium",
+                       case.src, given, T0, 100.0 * material.expansion_1_K * (T0 - given))
+    return dataclasses.replace(material, stress_free_temperature_K=float(T0 if given is None else given))

@@ -18,7 +18,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from lmesim.analyses.base import Analysis, Step, register
-from lmesim.analyses.material_keys import MATERIAL
+from lmesim.analyses.material_keys import BODY_ONLY, MATERIAL
 from lmesim.analyses.timekeys import MAX_STEPS, check_time
 from lmesim.core.case import Case, time_value
 from lmesim.core.errors import CaseError, SolverError
@@ -207,7 +207,7 @@ class MaterialPoint(Analysis):
     description = "one homogeneous material point (constitutive update along a load path)"
     sections: ClassVar = {"loading": LOADING, "time": TIME}
     required_sections = ("loading", "time")
-    material_keys: ClassVar = tuple(MATERIAL)
+    material_keys: ClassVar = tuple(k for k in MATERIAL if k not in BODY_ONLY)
     arrays: ClassVar = {"variant": VARIANT}
 
     def check(self) -> None:

@@ -21,7 +21,7 @@ from lmesim.analyses.base import Step, register
 from lmesim.analyses.checkpointkeys import CHECKPOINT
 from lmesim.analyses.common import BASIS, GEOMETRY, PROBE, REGION
 from lmesim.analyses.contact_keys import CONTACT_PLANE, ContactSpec, check_contact, contact_term
-from lmesim.analyses.material_keys import MATERIAL
+from lmesim.analyses.material_keys import MATERIAL, with_stress_free_temperature
 from lmesim.analyses.material_point import build_material
 from lmesim.analyses.phases import PHASE, PHASES_KEY, condition_details, phase_at, phase_list, table_knots
 from lmesim.analyses.solver_keys import DIRECT_DOC, linear_solver_choice
@@ -171,7 +171,7 @@ class Thermomechanical(CoupledOutputs):
             if isothermal and bc["type"] in THERMAL_BCS:
                 raise case.error(f"{bc['where']}: a {bc['type']} condition with [thermal] mode = \"isothermal\" "
                                  "would be ignored (the temperatures are held)")
-        self.material = build_material(case, case.src)
+        self.material = with_stress_free_temperature(build_material(case, case.src), case)
         if self.material.melting_temperature_K() <= case["initial"]["temperature_K"]:
             raise case.error(f"[initial] temperature_K = {case['initial']['temperature_K']:g} is at or above the "
                              f"material's melting temperature {self.material.melting_temperature_K():g} K")
@@ -179,7 +179,7 @@ class Thermomechanical(CoupledOutputs):
     def describe(self) -> str:
         c = self.case
         if not hasattr(self, "material"):  # `lmesim check` describes a freshly built analysis (check() not run)
-            self.material = build_material(c, c.src)
+            self.material = with_stress_free_temperature(build_material(c, c.src), c)
         return (f"{self.name} ({c['dynamics']['mode']}, thermal {c['thermal']['mode']}), material "
                 f"{self.material.name}, {len(c.bcs)} boundary condition{'s' if len(c.bcs) != 1 else ''}")
 
@@ -501,3 +501,4 @@ class Thermomechanical(CoupledOutputs):
 def _at(value: Any, t: float) -> float:
     """A number or a TimeFunction at time t (s)."""
     return float(value(t)) if callable(value) else float(value)
+

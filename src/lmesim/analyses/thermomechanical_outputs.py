@@ -93,8 +93,10 @@ class CoupledOutputs(MeshAnalysis):
             pending = float(np.dot(w, state.store["heat_rate"])) * state.last_dt
             d_int += stored_plastic + pending
         residual = d_kin + d_int - acc["external_work_J"] - acc["heat_in_J"] + acc["heat_out_J"]
+        # below 1e-9 of the body's internal energy the terms are round-off (a body at rest): that floor
+        # keeps a residual of 1e-13 J from reading as 100 % of a balance that has nothing in it
         scale = max(abs(acc["external_work_J"]), acc["heat_in_J"], acc["heat_out_J"], abs(d_kin), abs(d_int),
-                    abs(e0["kinetic_J"]), 1e-300)
+                    abs(e0["kinetic_J"]), 1e-9 * max(abs(e0["internal_J"]), abs(now["internal_J"])), 1e-300)
         return {"external_work_J": acc["external_work_J"], "initial_kinetic_J": e0["kinetic_J"],
                 "kinetic_J": now["kinetic_J"], "stored_elastic_J": now["stored_elastic_J"],
                 "stored_plastic_J": stored_plastic, "plastic_work_J": acc["plastic_work_J"],

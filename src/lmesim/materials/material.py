@@ -15,7 +15,7 @@ import numpy as np
 
 from lmesim.core.errors import InputError
 from lmesim.materials import flow_stress as fs
-from lmesim.materials.update import ALPHA, C_E, HEATING, KAPPA, KAPPA0, MU, RHO_C, T_REF
+from lmesim.materials.update import ALPHA, C_E, HEATING, KAPPA, KAPPA0, MU, N_ELASTIC, RHO_C, T_REF, T_SF
 
 #: Allowed values of :attr:`Material.heating`.
 HEATING_MODES = ("variational", "taylor_quinney")
@@ -191,8 +191,12 @@ class Material:
     heat_capacity_J_kgK : specific heat c (constant)
     conductivity_W_mK : Fourier conductivity k (constant)
     expansion_1_K : linear thermal expansion alpha
-    reference_temperature_K : T_r of the free energy (stress-free, entropy zero)
+    reference_temperature_K : T_r of the free energy (entropy zero) and of the moduli
     modulus_temperature_coefficient_1_K : c_E in ``E(T) = E (1 - c_E (T - T_r))``
+    stress_free_temperature_K : T_sf, the temperature at which the reference configuration
+        is free of thermal strain (``3 alpha (T - T_sf)``); None (default) takes T_r. The
+        thermomechanical analysis sets it to the initial temperature (a hot start in
+        equilibrium) unless the case gives ``[material] stress_free_temperature_K``.
     flow : the flow-stress law
     heating : how plastic flow heats the material, one of ``HEATING_MODES``:
 
@@ -228,6 +232,7 @@ class Material:
     expansion_1_K: float = 0.0
     reference_temperature_K: float = 293.15
     modulus_temperature_coefficient_1_K: float = 0.0
+    stress_free_temperature_K: float | None = None
     source: str = ""
     heating: str = "variational"
     taylor_quinney_coefficient: float = 0.9
@@ -242,6 +247,9 @@ class Material:
             v = getattr(self, key)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0.0):
                 raise MaterialError(f"{where}: {key} = {v!r} must be a number > 0")
+        sf = self.stress_free_temperature_K
+        if sf is not None and not (isinstance(sf, int | float) and math.isfinite(sf) and sf > 0.0):
+            raise MaterialError(f"{where}: stress_free_temperature_K = {sf!r} must be a number > 0")
         if not -1.0 < self.poisson < 0.5:
             raise MaterialError(f"{where}: poisson = {self.poisson} must be in (-1, 0.5)")
         if not math.isfinite(self.expansion_1_K):
@@ -273,13 +281,14 @@ class Material:
 
     def pack(self) -> np.ndarray:
         """Elastic/thermal vector for the update kernel (indices in ``update``)."""
-        out = np.zeros(8)
+        out = np.zeros(N_ELASTIC)
         out[MU] = self.shear_modulus_Pa
         out[KAPPA] = self.bulk_modulus_Pa
         out[KAPPA0] = self.bulk_modulus_Pa
         out[ALPHA] = self.expansion_1_K
         out[C_E] = self.modulus_temperature_coefficient_1_K
         out[T_REF] = self.reference_temperature_K
+        out[T_SF] = self.stress_free_K
         out[RHO_C] = self.density_kg_m3 * self.heat_capacity_J_kgK
         out[HEATING] = 1.0 if self.heating == "taylor_quinney" else 0.0
         return out
@@ -289,15 +298,21 @@ class Material:
         """True when the heat source is not part of the incremental potential (classic Taylor-Quinney)."""
         return self.heating == "taylor_quinney"
 
+    @property
+    def stress_free_K(self) -> float:
+        """The stress-free temperature T_sf in use (``stress_free_temperature_K``, else T_r), K."""
+        sf = self.stress_free_temperature_K
+        return self.reference_temperature_K if sf is None else float(sf)
+
     def thermal_dilatation(self, T: np.ndarray | float) -> np.ndarray:
-        """Volume ratio J_th of free thermal expansion from T_r to T: ``exp(3 alpha (T - T_r) / s(T))``.
+        """Volume ratio J_th of free thermal expansion from T_sf to T: ``exp(3 alpha (T - T_sf) / s(T))``.
 
         The plastic energies of the laws are per thermally dilated volume and scaled by J_th,
         so the laws bound ``tau / J_th`` (= the Cauchy stress up to the elastic dilatation).
         """
         T = np.asarray(T, dtype=float)
         s = 1.0 - self.modulus_temperature_coefficient_1_K * (T - self.reference_temperature_K)
-        return np.exp(3.0 * self.expansion_1_K * (T - self.reference_temperature_K) / s)
+        return np.exp(3.0 * self.expansion_1_K * (T - self.stress_free_K) / s)
 
     def melting_temperature_K(self) -> float:
         """Lowest Johnson-Cook melting temperature of the law (inf when none)."""

@@ -7,11 +7,13 @@ Ortiz 2006; thesis eqs 2.51-2.57, formulation notes section 2). Given ``F`` and 
 ``W_n(F, T) = min over (F^p, p) of  W^e(F F^p^-1, T) + W^p(p, T) + W^T(T) - W_n
               + rho0 eta_n (T - T_n) + (T/T_n) [D(p) - D(p_n)] + dt psi*_v((T/T_n)(p - p_n)/dt)``
 
-with the Hencky energy ``W^e = s(T) [mu |dev e|^2 + kappa/2 (tr e)^2] - 3 kappa alpha (T - T_r) tr e``,
+with the Hencky energy ``W^e = s(T) [mu |dev e|^2 + kappa/2 (tr e)^2] - 3 kappa alpha (T - T_sf) tr e``,
 ``e = 1/2 log(F^eT F^e)``, ``s(T) = 1 - c_E (T - T_r)`` (temperature-dependent moduli,
-``c_E = 0`` by default), and the heat-capacity energy ``W^T = rho0 c [(T - T_r) - T log(T/T_r)]``.
+``c_E = 0`` by default; ``T_sf`` the stress-free temperature, ``T_r`` unless the
+analysis sets it, e.g. to the initial temperature of a hot start), and the heat-capacity
+energy ``W^T = rho0 c [(T - T_r) - T log(T/T_r)]``.
 The flow-stress laws are true-stress laws: ``W^p``, ``D`` and ``psi*_v`` are per thermally
-dilated volume and carry the factor ``J_th = exp(3 alpha (T - T_r) / s)`` (at T for ``W^p``,
+dilated volume and carry the factor ``J_th = exp(3 alpha (T - T_sf) / s)`` (at T for ``W^p``,
 at T_n for the dissipated parts), so that they bound ``tau / J_th``.
 The plastic flow ``F^p_{n+1} = exp(sqrt(3/2) dp N) F^p_n`` (exponential map) keeps
 ``det F^p = 1``; ``N`` is the unit deviatoric direction of the trial log strain, which is
@@ -45,7 +47,9 @@ from lmesim.materials.flow_stress import frozen_terms, law_terms
 
 #: Indices into the packed elastic/thermal parameter vector (see Material.pack). HEATING is
 #: 0 for the variational heating, 1 for the classic Taylor-Quinney form (see below).
-MU, KAPPA, ALPHA, C_E, T_REF, RHO_C, KAPPA0, HEATING = range(8)
+MU, KAPPA, ALPHA, C_E, T_REF, RHO_C, KAPPA0, HEATING, T_SF = range(9)
+#: length of the packed elastic/thermal vector
+N_ELASTIC = 9
 SQ32 = math.sqrt(1.5)
 
 #: status codes of the update
@@ -143,6 +147,7 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
     """
     mu, kappa, alpha, c_e, Tr, rho_c, kappa0 = (elastic[MU], elastic[KAPPA], elastic[ALPHA], elastic[C_E],
                                                elastic[T_REF], elastic[RHO_C], elastic[KAPPA0])
+    Tsf = elastic[T_SF]  # stress-free temperature: thermal strain 3 alpha (T - T_sf)
     Ainv = _inv3(Fp_n)
     Fe = _mm(F, Ainv, np.empty((3, 3)))
     Ce = _mm(Fe, Fe, np.empty((3, 3)), True)
@@ -171,12 +176,12 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
     Tq = T_n if classic else T
 
     # the laws give true (Cauchy-like) stresses: scale their energies from the thermally
-    # dilated volume to the reference one, J_th = exp(v), v = 3 alpha (T - T_r) / s(T)
-    v1 = 3.0 * alpha / (s * s)
-    v2 = 6.0 * alpha * c_e / (s * s * s)
-    Jth = math.exp(3.0 * alpha * (T - Tr) / s)
+    # dilated volume to the reference one, J_th = exp(v), v = 3 alpha (T - T_sf) / s(T)
+    v1 = 3.0 * alpha * (1.0 - c_e * (Tsf - Tr)) / (s * s)
+    v2 = 6.0 * alpha * c_e * (1.0 - c_e * (Tsf - Tr)) / (s * s * s)
+    Jth = math.exp(3.0 * alpha * (T - Tsf) / s)
     s_n = 1.0 - c_e * (T_n - Tr)
-    vol = (Jth, v1 * Jth, (v2 + v1 * v1) * Jth, math.exp(3.0 * alpha * (T_n - Tr) / s_n))
+    vol = (Jth, v1 * Jth, (v2 + v1 * v1) * Jth, math.exp(3.0 * alpha * (T_n - Tsf) / s_n))
     frozen = frozen_terms(kinds, params, trans, widths, T, T_n, p_n, vol)
 
     # --- scalar return map: minimise over dp >= 0 (safeguarded Newton on a monotone f)
@@ -227,7 +232,7 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
     Wdev = mu * re * re
     Wvol = 0.5 * kappa * theta * theta
     W_T_cap = rho_c * ((T - Tr) - T * math.log(T / Tr))
-    W_new = s * (Wdev + Wvol) - 3.0 * kappa0 * alpha * (T - Tr) * theta + Wp[0] + W_T_cap
+    W_new = s * (Wdev + Wvol) - 3.0 * kappa0 * alpha * (T - Tsf) * theta + Wp[0] + W_T_cap
     ratio = Tq / T_n
     dissip = (D[0] - D_n) + dp * V[1]           # energy dissipated in the step, J/m^3
     value = W_new - W_n + rho_eta_n * (T - T_n) + ratio * (D[0] - D_n) + dt * V[0]
@@ -254,7 +259,7 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
         W_r_over_r = 2.0 * s * mu * re / r
     else:
         W_r_over_r = 2.0 * s * mu
-    W_th = s * kappa * theta - 3.0 * kappa0 * alpha * (T - Tr)
+    W_th = s * kappa * theta - 3.0 * kappa0 * alpha * (T - Tsf)
     W_thth = s * kappa
     W_thT = s_T * kappa * theta - 3.0 * kappa0 * alpha
 
