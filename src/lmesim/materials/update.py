@@ -121,6 +121,31 @@ def _mm(a: np.ndarray, b: np.ndarray, out: np.ndarray, ta: bool = False) -> np.n
     return out
 
 
+@njit(cache=True, inline="always")
+def volumetric_energy(theta, T, elastic):
+    """The volumetric part ``U(theta, T)`` of the elastic energy and its derivatives, J/m^3.
+
+    ``W^e = s(T) mu |dev e|^2 + U(tr e, T)`` with ``U = s(T) kappa theta^2 / 2 - 3 kappa alpha
+    (T - T_sf) theta`` and ``theta = tr e = log J`` (the plastic flow is isochoric): everything
+    in ``W_n`` that depends on ``J`` (formulation notes section 2). The locking-free body
+    (:mod:`lmesim.physics.volumetric`) evaluates it at a patch-averaged ``J``; keep it the one
+    place that defines the volumetric energy.
+
+    Returns (U, dU/dtheta, d2U/dtheta2, dU/dT, d2U/dtheta dT, d2U/dT2).
+    """
+    kappa, alpha, c_e, Tr, kappa0, Tsf = (elastic[KAPPA], elastic[ALPHA], elastic[C_E], elastic[T_REF],
+                                          elastic[KAPPA0], elastic[T_SF])
+    s = 1.0 - c_e * (T - Tr)
+    s_T = -c_e
+    thermal = 3.0 * kappa0 * alpha * (T - Tsf)
+    U = 0.5 * s * kappa * theta * theta - thermal * theta
+    U_th = s * kappa * theta - thermal
+    U_thth = s * kappa
+    U_T = 0.5 * s_T * kappa * theta * theta - 3.0 * kappa0 * alpha * theta
+    U_thT = s_T * kappa * theta - 3.0 * kappa0 * alpha
+    return U, U_th, U_thth, U_T, U_thT, 0.0
+
+
 @njit(cache=True)
 def _plastic_terms(dp, r, s, mu, T, Tn, dt, pn, kinds, params, frozen):
     """Objective derivative f = dE/d(dp) and curvature E_dd at dp, plus the pieces reused later.
@@ -145,8 +170,7 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
     W_new (free energy), dissipated energy of the step (J/m^3), Kirchhoff Mises stress (Pa),
     dp, status].
     """
-    mu, kappa, alpha, c_e, Tr, rho_c, kappa0 = (elastic[MU], elastic[KAPPA], elastic[ALPHA], elastic[C_E],
-                                               elastic[T_REF], elastic[RHO_C], elastic[KAPPA0])
+    mu, alpha, c_e, Tr, rho_c = elastic[MU], elastic[ALPHA], elastic[C_E], elastic[T_REF], elastic[RHO_C]
     Tsf = elastic[T_SF]  # stress-free temperature: thermal strain 3 alpha (T - T_sf)
     Ainv = _inv3(Fp_n)
     Fe = _mm(F, Ainv, np.empty((3, 3)))
@@ -230,15 +254,15 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
     # --- reduced energy in (r, theta, T) and its derivatives
     re = r - SQ32 * dp
     Wdev = mu * re * re
-    Wvol = 0.5 * kappa * theta * theta
+    U, W_th, W_thth, U_T, W_thT, U_TT = volumetric_energy(theta, T, elastic)
     W_T_cap = rho_c * ((T - Tr) - T * math.log(T / Tr))
-    W_new = s * (Wdev + Wvol) - 3.0 * kappa0 * alpha * (T - Tsf) * theta + Wp[0] + W_T_cap
+    W_new = s * Wdev + U + Wp[0] + W_T_cap
     ratio = Tq / T_n
     dissip = (D[0] - D_n) + dp * V[1]           # energy dissipated in the step, J/m^3
     value = W_new - W_n + rho_eta_n * (T - T_n) + ratio * (D[0] - D_n) + dt * V[0]
-    dW_dT = s_T * (Wdev + Wvol) - 3.0 * kappa0 * alpha * theta + Wp[3] - rho_c * math.log(T / Tr)
+    dW_dT = s_T * Wdev + U_T + Wp[3] - rho_c * math.log(T / Tr)
     E_T = dW_dT + rho_eta_n
-    E_TT = Wp[5] - rho_c / T
+    E_TT = Wp[5] - rho_c / T + U_TT
     if not classic:
         E_T += dissip / T_n
         if plastic:
@@ -259,9 +283,6 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
         W_r_over_r = 2.0 * s * mu * re / r
     else:
         W_r_over_r = 2.0 * s * mu
-    W_th = s * kappa * theta - 3.0 * kappa0 * alpha * (T - Tsf)
-    W_thth = s * kappa
-    W_thT = s_T * kappa * theta - 3.0 * kappa0 * alpha
 
     # --- principal derivatives: d/d eps_i
     Wi = np.empty(3)
