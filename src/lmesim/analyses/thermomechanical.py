@@ -25,7 +25,7 @@ from lmesim.analyses.material_keys import MATERIAL, with_stress_free_temperature
 from lmesim.analyses.material_point import build_material
 from lmesim.analyses.phases import PHASE, PHASES_KEY, condition_details, phase_at, phase_list, table_knots
 from lmesim.analyses.solver_keys import DIRECT_DOC, linear_solver_choice
-from lmesim.analyses.thermal import THERMAL_BCS
+from lmesim.analyses.thermal_bcs import COUPLED_THERMAL_BCS, by_kind, surface_loss
 from lmesim.analyses.thermomechanical_outputs import CoupledOutputs
 from lmesim.analyses.timekeys import MAX_STEPS
 from lmesim.core.case import time_value
@@ -33,7 +33,7 @@ from lmesim.core.errors import SolverError
 from lmesim.core.fields import FieldStore
 from lmesim.core.schema import REQUIRED, Key, at_least, in_range, label, one_of, positive
 from lmesim.materials.state import ConstitutiveError, ConstitutiveUpdate
-from lmesim.physics.conditions import BoundaryFlux, Convection
+from lmesim.physics.conditions import BoundaryFlux
 from lmesim.physics.conduction import boundary_load
 from lmesim.physics.contact import massless_normal_motion
 from lmesim.physics.terms import BoundaryHeat, DeadLoad, Inertia, Term
@@ -67,7 +67,7 @@ COUPLED_BCS = {
                      "displacement_m": Key((float, dict, str), None, "platen displacement along component, m "
                                            "(number, {times_s, values} or \"hold\": the position it has when its "
                                            "phase starts)")},
-    **THERMAL_BCS,
+    **COUPLED_THERMAL_BCS,
 }
 # every condition may act in some phases only; a contact plane acts throughout
 COUPLED_BCS = {kind: {**keys, "phases": PHASES_KEY} for kind, keys in COUPLED_BCS.items()}
@@ -168,7 +168,7 @@ class Thermomechanical(CoupledOutputs):
                              "no velocities)")
         isothermal = case["thermal"]["mode"] == "isothermal"
         for bc in case.bcs:
-            if isothermal and bc["type"] in THERMAL_BCS:
+            if isothermal and bc["type"] in COUPLED_THERMAL_BCS:
                 raise case.error(f"{bc['where']}: a {bc['type']} condition with [thermal] mode = \"isothermal\" "
                                  "would be ignored (the temperatures are held)")
         self.material = with_stress_free_temperature(build_material(case, case.src), case)
@@ -275,9 +275,8 @@ class Thermomechanical(CoupledOutputs):
                                                                                      case.src)))
             elif kind == "contact_plane":
                 self._contacts.append(check_contact(self, bc, {c.bc["name"] for c in self._contacts}))
-            elif kind == "convection":
-                self._convection.append(Convection(self.regions(bc, False), bc["h_W_m2K"],
-                                                   time_value(bc["air_temperature_K"], where, case.src)))
+            elif kind in ("convection", "radiation"):  # surface losses
+                self._convection.append(surface_loss(bc, self.regions(bc, False), case.src))
         axis = np.flatnonzero(self.axis_nodes() & ~fixed_u[:, 0])
         if axis.size:
             fixed_u[axis, 0] = True
@@ -380,7 +379,7 @@ class Thermomechanical(CoupledOutputs):
         if self._fluxes or self._convection:
             bnd = self.disc.boundary
             terms.append(BoundaryHeat(self.bb.boundary.matrix(), bnd.qweight, bnd.qx, body.T_dofs, self._fluxes,
-                                      self._convection))
+                                      *by_kind(self._convection)))
         terms += [contact_term(self, spec) for spec in self._contacts]
         return terms
 

@@ -34,7 +34,7 @@ import scipy.sparse as sp
 
 from lmesim.core.fields import FieldStore
 from lmesim.core.timefunctions import evaluate as evaluate_value
-from lmesim.physics.conditions import BoundaryFlux, Convection
+from lmesim.physics.conditions import BoundaryFlux, Convection, Radiation
 
 #: a term's committed state: named arrays (or floats), replaced, never mutated, at each commit
 TermState = dict[str, Any]
@@ -177,36 +177,44 @@ class Inertia(Term):
 
 
 class BoundaryHeat(Term):
-    """Heat through the boundary: imposed fluxes and convection (formulation notes section 2).
+    """Heat through the boundary: imposed fluxes, convection and radiation (formulation notes section 2).
 
-    An imposed flux ``q`` (W/m^2, into the body) adds ``+ dt q (T - T_n) / T_n`` per area,
-    convection ``- dt h (T - T_air)^2 / (2 T_n)`` (a maximum in T: its tangent is negative), so
-    that the thermal residual is the heat equation divided by ``T_n`` (J/K), with the sign of
-    the body's. ``T_n`` is the boundary point's temperature at the step start.
+    An imposed flux ``q`` (W/m^2, into the body) adds ``+ dt q (T - T_n) / T_n`` per area, a
+    surface loss ``q_out(T)`` (convection ``h (T - T_air)``, ``h`` a number or a table of T;
+    radiation ``eps sigma (T^4 - T_a^4)``) adds ``- (dt / T_n) int_{T_n}^T q_out dT`` per area
+    (constant ``h``: ``- dt h [(T - T_air)^2 - (T_n - T_air)^2] / (2 T_n)``), so that the thermal
+    residual is the heat equation divided by ``T_n`` (J/K), with the sign of the body's, and
+    the loss's tangent ``- dt q_out'(T) / T_n`` (``q_out' = h + h'(T) (T - T_air)``,
+    ``4 eps sigma T^3``) is exact and symmetric (a maximum in T: negative). ``T_n`` is the
+    boundary point's temperature at the step start, ``T_air``, ``T_a`` are taken at the step end.
 
     values : (g, n) boundary values; weight : (g,) m^2; x : (g, d) positions, m;
-    T_dofs : (n,) the temperature dofs
+    T_dofs : (n,) the temperature dofs; convection, radiation : the losses (any number on any
+    points: overlapping ones add)
     """
 
     name = "boundary_heat"
 
     def __init__(self, values: sp.csr_matrix, weight: np.ndarray, x: np.ndarray, T_dofs: np.ndarray,
-                 fluxes: Sequence[BoundaryFlux] = (), convection: Sequence[Convection] = ()):
+                 fluxes: Sequence[BoundaryFlux] = (), convection: Sequence[Convection] = (),
+                 radiation: Sequence[Radiation] = ()):
         self.nb = sp.csr_matrix(values)
         self.weight = weight
         self.x = x
         self.T_dofs = T_dofs
         self.fluxes = list(fluxes)
         self.convection = list(convection)
-        self.h = np.zeros(weight.size)
-        for c in self.convection:
-            self.h[c.points] += c.coefficient
-        # the convection block sum_q (dt w h / T_n)_q N_a N_b: per-point products kept once, summed per pair
+        self.radiation = list(radiation)
+        self.losses: list[Convection | Radiation] = [c for c in (*self.convection, *self.radiation) if c.active]
+        lossy = np.zeros(weight.size, dtype=bool)
+        for c in self.losses:
+            lossy[c.points] = True
+        # the loss block sum_q (dt w q_out' / T_n)_q N_a N_b: per-point products kept once, summed per pair
         self._pair = np.zeros(0, dtype=np.int64)
         self._point = np.zeros(0, dtype=np.int64)
         self._product = np.zeros(0)
         self._rows = self._cols = np.zeros(0, dtype=np.int64)
-        hot = np.flatnonzero(self.h > 0)
+        hot = np.flatnonzero(lossy)
         if hot.size:
             nb = self.nb
             pts, a, b, prod = [], [], [], []
@@ -225,36 +233,42 @@ class BoundaryHeat(Term):
             self._rows, self._cols = T_dofs[keys // n], T_dofs[keys % n]
 
     def structure(self):
-        return (self._rows, self._cols) if self.convection else None
+        return (self._rows, self._cols) if self.convection or self.radiation else None
 
-    def begin_step(self, ctx: StepContext) -> dict[str, np.ndarray]:
+    def begin_step(self, ctx: StepContext) -> dict[str, Any]:
         T_n = ctx.z_n[self.T_dofs]
         Tnq = self.nb @ T_n
         q_in = np.zeros(self.weight.size)
         for f in self.fluxes:
             q_in[f.points] += evaluate_value(f.value, self.x[f.points], ctx.t1)
-        air = np.zeros(self.weight.size)
-        for c in self.convection:
-            air[c.points] = evaluate_value(c.air_temperature, self.x[c.points], ctx.t1)
-        return {"q_in": q_in, "air": air, "Tnq": Tnq, "scale": ctx.dt * self.weight / Tnq}
+        ambient = [evaluate_value(c.air_temperature if isinstance(c, Convection) else c.ambient_temperature,
+                                  self.x[c.points], ctx.t1) for c in self.losses]
+        return {"q_in": q_in, "ambient": ambient, "Tnq": Tnq, "scale": ctx.dt * self.weight / Tnq}
 
     def evaluate(self, z: np.ndarray, ctx: StepContext, prep: dict) -> TermValue:
         T = z[self.T_dofs]
         Tq = self.nb @ T
-        flux = prep["q_in"] - self.h * (Tq - prep["air"])  # W/m^2 into the body
+        Tq_n = prep["Tnq"]
+        flux = prep["q_in"].copy()  # W/m^2 into the body
+        lost = np.zeros(Tq.size)  # int_{T_n}^T q_out dT per point, W K/m^2
+        slope = np.zeros(Tq.size)  # d q_out / dT, W/(m^2 K)
+        for c, ambient in zip(self.losses, prep["ambient"], strict=True):
+            pts = c.points
+            q, dq, integral = c.loss(Tq[pts], Tq_n[pts], ambient)
+            flux[pts] -= q
+            slope[pts] += dq
+            lost[pts] += integral
         r = np.zeros(z.size)
         # + dt q / T_n per area (the gradient of the potential): the heat equation divided by T_n
         r[self.T_dofs] = self.nb.T @ (prep["scale"] * flux)
-        Tq_n = prep["Tnq"]
-        energy = float(np.dot(prep["scale"], prep["q_in"] * (Tq - Tq_n)
-                              - 0.5 * self.h * ((Tq - prep["air"]) ** 2 - (Tq_n - prep["air"]) ** 2)))
+        energy = float(np.dot(prep["scale"], prep["q_in"] * (Tq - Tq_n) - lost))
         flow = self.weight * flux
         return TermValue(energy, r, heat_in=float(flow[flow > 0].sum()), heat_out=float(-flow[flow < 0].sum()),
-                         heat_scale=float(np.abs(prep["scale"] * flux).max(initial=0.0)))
+                         heat_scale=float(np.abs(prep["scale"] * flux).max(initial=0.0)), extra={"slope": slope})
 
     def tangent_data(self, z, ctx, prep, value) -> np.ndarray | None:
-        if not self.convection:
+        if not (self.convection or self.radiation):
             return None
-        coef = prep["scale"] * self.h  # dt w h / T_n per point
+        coef = prep["scale"] * value.extra["slope"]  # dt w q_out' / T_n per point
         # negative: the potential is a maximum in T
         return -np.bincount(self._pair, coef[self._point] * self._product, minlength=self._rows.size)
