@@ -13,14 +13,19 @@ import logging
 from lmesim.core.case import Case
 from lmesim.core.schema import Key, in_range, non_negative, one_of, positive
 from lmesim.materials.material import Material
+from lmesim.materials.tables import Tabulated, number_or_table
 
 logger = logging.getLogger(__name__)
+
+_TABLE = (float, dict)  # a number or a {temperatures_K, values} table
 
 MATERIAL = {
     "preset": Key(str, None, "shipped material (docs/materials.md); the keys below override it"),
     "name": Key(str, None, "material label (default: the preset's name, or 'user')"),
     "density_kg_m3": Key(float, None, "density, kg/m^3", positive),
-    "conductivity_W_mK": Key(float, None, "thermal conductivity, W/(m K)", positive),
+    "conductivity_W_mK": Key(_TABLE, None, "thermal conductivity, W/(m K): a number or {temperatures_K, values} "
+                             "(piecewise linear, taken at each point's step-start temperature; "
+                             "thermomechanical and material_point only)", number_or_table("positive")),
     "heat_capacity_J_kgK": Key(float, None, "specific heat capacity, J/(kg K)", positive),
     "young_Pa": Key(float, None, "Young's modulus, Pa", positive),
     "poisson": Key(float, None, "Poisson's ratio, in (-1, 0.5)", in_range(-1.0, 0.5)),
@@ -66,15 +71,26 @@ def fill_from_preset(case: Case, keys: tuple[str, ...]) -> None:
         if key in ("preset", "name", "flow_stress", "dissipated_fraction"):
             continue
         if mat.get(key) is None and hasattr(base, key):
-            mat[key] = getattr(base, key)
+            value = getattr(base, key)
+            if isinstance(value, Tabulated):  # a linear analysis takes one number: the value at T_r
+                logger.warning("%s: [material] preset %s tabulates %s against temperature; analysis %r is linear "
+                               "and uses its value at the reference temperature %g K: %g", case.src, mat["preset"],
+                               key, case.analysis, value.at_K, float(value))
+                value = float(value)
+            mat[key] = value
 
 
 def require(case: Case, keys: tuple[str, ...]) -> None:
-    """CaseError naming the first of ``keys`` that neither the file nor the preset gives."""
+    """CaseError naming the first of ``keys`` that neither the file nor the preset gives, or that is a
+    temperature table (the analyses that call this are linear: they take numbers)."""
     for key in keys:
         if case["material"].get(key) is None:
             raise case.error(f"[material] {key} is required for analysis {case.analysis!r} "
                              f"({MATERIAL[key].doc})")
+        if isinstance(case["material"][key], dict):
+            raise case.error(f"[material] {key}: a {{temperatures_K, values}} table needs analysis = "
+                             f"\"thermomechanical\" or \"material_point\" (analysis {case.analysis!r} is linear: "
+                             "give a number)")
 
 
 def with_stress_free_temperature(material: Material, case: Case) -> Material:

@@ -8,6 +8,13 @@ conductivity to the reference configuration. Then the nominal heat flux is
 the conduction block stays purely thermal and the global tangent symmetric, at the cost
 of a one-step lag in the geometric update of the conductivity.
 
+A conductivity tabulated against temperature (:class:`~lmesim.materials.tables.Tabulated`) is
+evaluated at each point's step-start temperature, ``k = k(T_n)``: it is then a constant of the
+step, ``chi`` stays quadratic in ``G`` and the tangent symmetric, and the heat equation is
+``div(k(T_n) grad T)``, first order in ``dt``, exact at a steady state (``T = T_n``). The lagged
+entropy production of conduction (:func:`entropy_heat`) must use the same ``k(T_n)``: with any
+other value the steady state is off by ``(k(T_n) - k') |grad T|^2 / T`` in the heat balance.
+
 Units: W/(m K), K, K/m, s; potential J/m^3, flux W/m^2.
 """
 
@@ -16,6 +23,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from lmesim.materials.tables import table_of
 
 
 @dataclass
@@ -27,6 +36,26 @@ class ConductionTerms:
     gradient: np.ndarray
     flux: np.ndarray
     block: np.ndarray
+
+
+def conductivity_at(conductivity: float | np.ndarray, T: np.ndarray | float) -> np.ndarray:
+    """k (W/(m K)) at temperatures T (K): a table's piecewise-linear value, or the number broadcast to T."""
+    T = np.asarray(T, dtype=float)
+    table = table_of(conductivity)
+    if table is not None:
+        return table(T)
+    return np.broadcast_to(np.asarray(conductivity, dtype=float), T.shape).astype(float)
+
+
+def entropy_heat(grad_T_n: np.ndarray, F_n: np.ndarray, T_n: np.ndarray, conductivity: float | np.ndarray,
+                 dt: float) -> np.ndarray:
+    """Lagged entropy production of conduction as a heat (m,) J/m^3: ``dt k(T_n) grad T_n . K grad T_n / T_n``.
+
+    grad_T_n : (m, 3) reference gradient at the step start, K/m; F_n, T_n : the step start; the
+    conductivity a number or a table (taken at ``T_n``, as in :func:`conduction_terms`).
+    """
+    K = pulled_back_conductivity(F_n) * conductivity_at(conductivity, T_n)[:, None, None]
+    return dt * np.einsum("mi,mij,mj->m", grad_T_n, K, grad_T_n) / T_n
 
 
 def pulled_back_conductivity(F_n: np.ndarray) -> np.ndarray:
@@ -45,10 +74,12 @@ def conduction_terms(grad_T: np.ndarray, F_n: np.ndarray, T_n: np.ndarray, condu
         component in plane strain and axisymmetry)
     F_n : (m, 3, 3) deformation gradient at the start of the step
     T_n : (m,) temperature at the start of the step, K
-    conductivity : k, W/(m K), scalar or (m,)
+    conductivity : k, W/(m K): a number, (m,), or a table (:class:`~lmesim.materials.tables.Tabulated`),
+        then evaluated at T_n
     dt : step, s
     """
-    K = pulled_back_conductivity(F_n) * np.asarray(conductivity, dtype=float).reshape(-1, 1, 1)
+    k = conductivity_at(conductivity, T_n) if table_of(conductivity) is not None else conductivity
+    K = pulled_back_conductivity(F_n) * np.asarray(k, dtype=float).reshape(-1, 1, 1)
     KgT = np.einsum("mij,mj->mi", K, grad_T)
     value = -0.5 * dt * np.einsum("mi,mi->m", grad_T, KgT) / T_n
     return ConductionTerms(value=value, gradient=-dt * KgT / T_n[:, None], flux=-KgT,

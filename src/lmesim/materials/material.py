@@ -15,10 +15,18 @@ import numpy as np
 
 from lmesim.core.errors import InputError
 from lmesim.materials import flow_stress as fs
+from lmesim.materials.tables import Tabulated, TemperatureTable
 from lmesim.materials.update import ALPHA, C_E, HEATING, KAPPA, KAPPA0, MU, N_ELASTIC, RHO_C, T_REF, T_SF
 
 #: Allowed values of :attr:`Material.heating`.
 HEATING_MODES = ("variational", "taylor_quinney")
+
+#: The properties that may be tables of temperature ``{temperatures_K, values}``: the sign their
+#: values need and whether they are interpolated by the monotone cubic (C1: their second
+#: temperature derivatives enter the tangent) or piecewise linearly (docs/materials.md).
+TABULATED: dict[str, tuple[str, bool]] = {
+    "conductivity_W_mK": ("positive", False),
+}
 
 
 class MaterialError(InputError):
@@ -189,7 +197,11 @@ class Material:
     density_kg_m3 : reference density rho0
     young_Pa, poisson : elastic constants at the reference temperature
     heat_capacity_J_kgK : specific heat c (constant)
-    conductivity_W_mK : Fourier conductivity k (constant)
+    conductivity_W_mK : Fourier conductivity k: a number, or a table of temperature
+        (``{temperatures_K, values}`` or a :class:`~lmesim.materials.tables.TemperatureTable`),
+        piecewise linear, evaluated at each point's step-start temperature (lagged:
+        :func:`lmesim.materials.conduction.conduction_terms`); stored as a
+        :class:`~lmesim.materials.tables.Tabulated` whose float is k(T_r)
     expansion_1_K : linear thermal expansion alpha
     reference_temperature_K : T_r of the free energy (entropy zero) and of the moduli
     modulus_temperature_coefficient_1_K : c_E in ``E(T) = E (1 - c_E (T - T_r))``
@@ -238,6 +250,19 @@ class Material:
     taylor_quinney_coefficient: float = 0.9
 
     def __post_init__(self) -> None:
+        Tr = self.reference_temperature_K
+        if not (isinstance(Tr, int | float) and math.isfinite(Tr) and Tr > 0.0):
+            raise MaterialError(f"material {self.name!r}: reference_temperature_K = {Tr!r} must be a number > 0")
+        for key, (sign, cubic) in TABULATED.items():  # a table becomes a Tabulated: its value at T_r and the table
+            v = getattr(self, key)
+            if isinstance(v, Mapping | TemperatureTable | Tabulated):
+                try:
+                    table = v.table if isinstance(v, Tabulated) else TemperatureTable.from_value(v, sign)
+                    if sign == "positive" and not min(table.values) > 0.0:
+                        raise ValueError("values must be > 0")
+                except ValueError as exc:
+                    raise MaterialError(f"material {self.name!r}: {key}: {exc}") from None
+                object.__setattr__(self, key, Tabulated(table, Tr, cubic))
         self.validate()
 
     def validate(self) -> None:
@@ -292,6 +317,12 @@ class Material:
         out[RHO_C] = self.density_kg_m3 * self.heat_capacity_J_kgK
         out[HEATING] = 1.0 if self.heating == "taylor_quinney" else 0.0
         return out
+
+    def conductivity_at(self, T: np.ndarray | float) -> np.ndarray:
+        """Conductivity k(T), W/(m K), at temperatures T (K): the table where there is one."""
+        from lmesim.materials.conduction import conductivity_at
+
+        return conductivity_at(self.conductivity_W_mK, T)
 
     @property
     def explicit_heating(self) -> bool:
