@@ -15,6 +15,7 @@ REDUCED = {
     "taylor_bar_thermal": {"geometry": {"divisions": [3, 16]}, "time": {"end_s": 10e-6, "dt_max_s": 1e-6}},
     "taylor_bar_contact": {"geometry": {"divisions": [3, 16]}, "time": {"end_s": 10e-6, "dt_max_s": 1e-6}},
     "upsetting_contact_phases": {"geometry": {"divisions": [3, 6]}},
+    "hot_upsetting": {"geometry": {"divisions": [4, 8]}, "time": {"dt_s": 0.05, "dt_max_s": 0.05}},
     "convection_necking": {"geometry": {"divisions": [3, 12]}, "time": {"end_s": 10.0, "dt_s": 0.05,
                                                                          "dt_max_s": 2.0}},
     "convection_necking_coarse": {"geometry": {"divisions": [3, 12]}, "time": {"end_s": 10.0, "dt_s": 0.05,
@@ -55,6 +56,11 @@ def test_example_checks_and_runs(name, tmp_path):
         assert summary["energy_balance"]["relative_residual"] < 0.05
         if name == "taylor_bar_thermal":
             assert metrics["max_temperature_K"] > 300.0  # the Taylor-Quinney heat of the impact
+        if name == "hot_upsetting":  # the full 3 mm stroke, barrelling, and the forming plots
+            assert metrics["platen_u_m:ram"] == pytest.approx(-0.003, rel=1e-9)
+            assert metrics["platen_force_N:ram"] < 0.0 and metrics["barrel_radius_m"] > 0.005
+            for plot in ("platen_force_stroke", "pressure_field", "probe_displacement", "probe_temperature"):
+                assert (tmp_path / name / "plots" / f"{plot}.png").is_file()
     if name == "p265gh_adiabatic_shear":
         _check_adiabatic_shear(tmp_path / name)
     elif summary["analysis"] == "material_point":

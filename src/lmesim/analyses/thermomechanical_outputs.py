@@ -6,13 +6,22 @@ History (one row per accepted step): ``step``, ``dt_s``, ``newton_iterations``,
 terms (J) ``kinetic_J``, ``external_work_J``, ``internal_energy_change_J``, ``heat_in_J``,
 ``heat_out_J``, ``plastic_work_J``, ``dissipated_J``, ``energy_residual_J``, then per
 probe ``u_<c>_m:<probe>`` and ``T_K:<probe>``, per platen ``platen_u_m:<name>`` and
-``platen_force_N:<name>``.
+``platen_force_N:<name>``, in 2D ``barrel_radius_m`` (the largest current first coordinate of
+the nodes), per contact plane ``contact_force_N:<name>``, ``penetration_m:<name>``,
+``contact_nodes:<name>``, ``contact_area_m2:<name>`` (current area of the nodes pressing on
+the plane) and ``contact_pressure_Pa:<name>`` (force over that area).
 
 Frames: the deformed configuration (node coordinates ``X + u``), with node fields
 ``u_m``, ``T_K``, ``velocity_m_s``, ``eq_plastic_strain``, ``von_mises_Pa``,
 ``pressure_Pa``, ``plastic_power_W_m3`` (the last four averaged from the points) and
 point fields ``T_K``, ``eq_plastic_strain``, ``von_mises_Pa``, ``pressure_Pa``,
 ``plastic_power_W_m3``, ``stress_Pa`` (Cauchy), ``reference_position_m``.
+
+Plots: ``energy.png``, in 2D the temperature and plastic-strain fields, and for forming
+``platen_force_stroke.png`` (each platen's force in kN against its stroke in mm),
+``probe_displacement.png`` and ``probe_temperature.png`` (the probe columns against time)
+and in 2D ``pressure_field.png`` (the material points at their current positions coloured
+by ``pressure_Pa``, in MPa).
 
 The energy balance (first law over the run) is ``kinetic + internal energy change =
 external work + heat in - heat out``; the internal energy is ``sum_p w_p (W + T rho0
@@ -51,6 +60,71 @@ def hencky_energy(F: np.ndarray, Fp: np.ndarray, mu: float, kappa: float) -> np.
     tr = eps.sum(axis=1)
     dev = eps - tr[:, None] / 3.0
     return mu * (dev**2).sum(axis=1) + 0.5 * kappa * tr**2
+
+
+def contact_pressure(term: PlaneContact, u: np.ndarray, force: np.ndarray) -> tuple[float, float]:
+    """Current contact area (m^2) and average contact pressure (Pa) of a plane contact.
+
+    The area is the sum over the nodes pressing on the plane (``force > 0``) of their
+    current equivalent surfaces ``s_a = sum_q w_q (da/dA)_q N_a(X_q)`` (the reference
+    surfaces ``S_a`` of the boundary basis times the area stretch at the boundary points,
+    :meth:`~lmesim.basis.boundary.BoundaryBasis.current`; whole ring in axisymmetry); the
+    pressure is the total force over that area (0 with no node in contact).
+
+    Parameters
+    ----------
+    term : the contact term (its ``boundary`` is the region's boundary basis)
+    u : (n, d) nodal displacement coefficients, m
+    force : (k,) contact force of each candidate node, N
+    """
+    b = getattr(term, "boundary", None)
+    active = np.asarray(force) > 0.0
+    if b is None or not active.any():
+        return 0.0, 0.0
+    stretch = b.current(u)["stretch"]
+    surface = (b.matrix().T @ (b.weight * stretch))[term.nodes]
+    area = float(surface[active].sum())
+    return area, (float(np.sum(force)) / area if area > 0.0 else 0.0)
+
+
+def forming_plots(case: Any, components: list[str], cols: list[str], history: np.ndarray) -> list[PlotRequest]:
+    """The platen force-stroke curves and the probe histories of a run (none before two rows).
+
+    ``platen_force_stroke.png``: per platen, the stroke ``s u`` (mm) against the force ``s F``
+    (kN), with ``s`` the sign of the platen's last displacement (a pressing platen moving
+    down shows a positive stroke and a positive pressing force). ``probe_displacement.png``
+    and ``probe_temperature.png``: the columns ``u_<c>_m:<probe>`` and ``T_K:<probe>``
+    against time.
+
+    Parameters
+    ----------
+    case : the validated case (its name, probes and platens)
+    components : the displacement components' names (``["r", "z"]``, ``["x", "y"]``, ...)
+    cols : history columns, ``time_s`` first
+    history : (rows, len(cols)) history values
+    """
+    out: list[PlotRequest] = []
+    if history.ndim != 2 or history.shape[0] < 2:
+        return out
+    curves = []
+    for name in dict.fromkeys(bc["name"] for bc in case.bcs if bc["type"] == "rigid_platen"):
+        u, force = history[:, cols.index(f"platen_u_m:{name}")], history[:, cols.index(f"platen_force_N:{name}")]
+        sign = -1.0 if u[-1] < 0.0 else 1.0
+        curves.append((name, sign * u * 1e3, sign * force / 1e3))
+    if curves:
+        out.append(PlotRequest("platen_force_stroke.png", "curves", {
+            "curves": curves, "references": [], "xlabel": "platen stroke [mm]", "ylabel": "platen force [kN]",
+            "title": f"{case.name}: platen force against stroke"}))
+    probes = [p["name"] for p in case.probes]
+    for fname, names, ylabel in (
+            ("probe_displacement.png", [f"u_{c}_m:{p}" for p in probes for c in components], "displacement [m]"),
+            ("probe_temperature.png", [f"T_K:{p}" for p in probes], "temperature [K]")):
+        sel = [cols.index(c) for c in names]
+        if sel:
+            out.append(PlotRequest(fname, "history", {
+                "columns": [cols[0]] + [cols[j] for j in sel], "history": history[:, [0, *sel]],
+                "ylabel": ylabel, "title": f"{case.name}: probe {ylabel.split(' ')[0]}s"}))
+    return out
 
 
 class CoupledOutputs(MeshAnalysis):
@@ -142,7 +216,7 @@ class CoupledOutputs(MeshAnalysis):
                  "T_max_K", "T_min_K", "eq_plastic_strain_max", "von_mises_max_Pa", *ENERGY_COLUMNS]
                 + [f"u_{c}_m:{p}" for p in probes for c in comps] + [f"T_K:{p}" for p in probes]
                 + [f"{q}:{n}" for n in platens for q in ("platen_u_m", "platen_force_N")]
-                + self._contact_columns())
+                + (["barrel_radius_m"] if self.disc.dim == 2 else []) + self._contact_columns())
 
     def _contact_terms(self) -> list[PlaneContact]:
         return [t for t in self.problem.terms if isinstance(t, PlaneContact)]
@@ -151,7 +225,8 @@ class CoupledOutputs(MeshAnalysis):
         cols = []
         for term in self._contact_terms():
             n = term.label
-            cols += [f"contact_force_N:{n}", f"penetration_m:{n}", f"contact_nodes:{n}"]
+            cols += [f"contact_force_N:{n}", f"penetration_m:{n}", f"contact_nodes:{n}", f"contact_area_m2:{n}",
+                     f"contact_pressure_Pa:{n}"]
             if self._contact_history_nodes(term):
                 cols += [f"{q}:{n}:{j}" for j in range(term.count) for q in ("contact_gap_m", "contact_force_N")]
         return cols
@@ -162,12 +237,14 @@ class CoupledOutputs(MeshAnalysis):
 
     def _contact_values(self, st: CoupledState) -> list[float]:
         row: list[float] = []
+        u, _ = self.body.split(st.z)
         for term in self._contact_terms():
             ts = (st.terms or self.problem.initial_term_states())[term.name]
             g, f = ts["gap_m"], ts["force_N"]
             if not st.terms:  # the initial state: its gaps from the dofs
                 g = term.gaps(st.z, st.time_s)
-            row += [float(f.sum()), float(np.max(-g, initial=0.0)), float(np.count_nonzero(f > 0.0))]
+            area, pressure = contact_pressure(term, u, f)
+            row += [float(f.sum()), float(np.max(-g, initial=0.0)), float(np.count_nonzero(f > 0.0)), area, pressure]
             if self._contact_history_nodes(term):
                 row += np.column_stack([g, f]).ravel().tolist()
         return row
@@ -190,7 +267,14 @@ class CoupledOutputs(MeshAnalysis):
             row += self.probe_sf.interpolate(u).ravel().tolist() + self.probe_sf.interpolate(T).tolist()
         for _name, u, force in self._platen_values(st):
             row += [u, force]
+        if self.disc.dim == 2:
+            row.append(self._barrel_radius(st))
         return row + self._contact_values(st)
+
+    def _barrel_radius(self, st: CoupledState) -> float:
+        """Largest current first coordinate ``X + u`` of the nodes (axisymmetric: the outer radius), m."""
+        u_nodes, _ = self._nodal(st)
+        return float((self.disc.nodes[:, 0] + u_nodes[:, 0]).max())
 
     def _platen_values(self, st: CoupledState) -> list[tuple[str, float, float]]:
         """(name, displacement m, force N) of each rigid platen in a state."""
@@ -280,6 +364,8 @@ class CoupledOutputs(MeshAnalysis):
             out["mushroom_radius_mm"] = float(x[face, 0].max() * 1e3)
             outer = np.abs(X[:, 0] - X[:, 0].max()) <= 1e-9 * np.ptp(X, axis=0).max()
             out["neck_radius_mm"] = float(x[outer, 0].min() * 1e3)
+        if self.disc.dim == 2:
+            out["barrel_radius_m"] = float(x[:, 0].max())
         for name, u, force in self._platen_values(st):
             out[f"platen_u_m:{name}"] = u
             out[f"platen_force_N:{name}"] = force
@@ -290,10 +376,14 @@ class CoupledOutputs(MeshAnalysis):
             forces = [float(states[t.name]["force_N"].sum()) for t in contacts]
             out["max_penetration_m"] = max(worst)
             out["contact_force_N"] = float(sum(forces))
+            u, _ = self.body.split(st.z)
             for t, w, f in zip(contacts, worst, forces, strict=True):
                 out[f"max_penetration_m:{t.label}"] = w
                 out[f"contact_force_N:{t.label}"] = f
                 out[f"penetration_m:{t.label}"] = float(np.max(-states[t.name]["gap_m"], initial=0.0))
+                area, pressure = contact_pressure(t, u, states[t.name]["force_N"])
+                out[f"contact_area_m2:{t.label}"] = area
+                out[f"contact_pressure_Pa:{t.label}"] = pressure
         return out
 
     def _impact_face(self) -> np.ndarray:
@@ -340,7 +430,13 @@ class CoupledOutputs(MeshAnalysis):
                     "title": f"{self.case.name}: {lab} at t = {last.time_s:.4g} s (deformed)",
                     "displaced": self.disc.nodes + u_nodes, "axis_names": self.axis_names(),
                     "mirror": self.disc.kind == "axisymmetric"}))
-        return out
+            u_pts = self.bb.sf.interpolate(self.body.split(st.z)[0])
+            out.append(PlotRequest("pressure_field.png", "points", {
+                "points": self.disc.points.x + u_pts, "values": pv["pressure_Pa"] / 1e6,
+                "label": "pressure -tr(sigma)/3 [MPa]", "axis_names": self.axis_names(),
+                "title": f"{self.case.name}: material-point pressure at t = {last.time_s:.4g} s (deformed)",
+                "mirror": self.disc.kind == "axisymmetric", "diverging": True}))
+        return out + forming_plots(self.case, self.components(), cols, np.asarray(history))
 
     # -- checkpoints ---------------------------------------------------------------------
     def checkpoint_state(self, step: Step) -> dict[str, CheckpointValue]:

@@ -41,7 +41,8 @@ class PlotRequest:
     """A PNG to draw: ``kind`` names a function of ``lmesim.io.plots``, ``args`` its keyword arguments.
 
     kinds: ``history`` (columns against time), ``field`` (a 2D nodal field), ``profile``
-    (a 1D nodal field), ``curves`` (labelled x-y curves).
+    (a 1D nodal field), ``curves`` (labelled x-y curves), ``points`` (2D points coloured by
+    a value: a material-point field).
     """
 
     filename: str

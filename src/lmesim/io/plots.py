@@ -39,7 +39,7 @@ def render(request: PlotRequest, folder: Path) -> Path:
     path = Path(folder) / request.filename
     partial = path.with_name(path.name + ".partial")
     {"history": plot_history, "field": plot_field, "profile": plot_profile,
-     "curves": plot_curves}[request.kind](partial, **request.args)
+     "curves": plot_curves, "points": plot_points}[request.kind](partial, **request.args)
     os.replace(partial, path)
     return path
 
@@ -68,6 +68,17 @@ def _outline(simplices: np.ndarray) -> np.ndarray:
     return unique[counts == 1]
 
 
+def _body_figure(xy: np.ndarray) -> tuple[bool, tuple[float, float]]:
+    """Whether a 2D body (its points (k, 2)) is tall, and the figure size (in) that fits it.
+
+    A tall body (a bar, an axisymmetric section) gets 6.5 in of height and a width of its
+    own plus the colour bar's, so that it is not drawn as a sliver.
+    """
+    width, height = np.ptp(xy[:, 0]), np.ptp(xy[:, 1])
+    tall = bool(height > 1.5 * width)
+    return tall, ((float(np.clip(6.5 * width / height + 2.0, 3.2, 7.0)), 7.0) if tall else (7.0, 4.2))
+
+
 def plot_field(path: Path, nodes: np.ndarray, simplices: np.ndarray, values: np.ndarray,
                label: str, title: str, displaced: np.ndarray | None = None,
                axis_names: tuple[str, str] = ("x [m]", "y [m]"), mirror: bool = False) -> None:
@@ -87,10 +98,8 @@ def plot_field(path: Path, nodes: np.ndarray, simplices: np.ndarray, values: np.
         values = np.concatenate([values, values])
     xy = nodes if displaced is None else displaced
     both = xy if displaced is None else np.vstack([nodes, displaced])
-    width, height = np.ptp(both[:, 0]), np.ptp(both[:, 1])
-    tall = height > 1.5 * width
-    # a tall body: 6.5 in of height, the width its own plus the colour bar's
-    fig, ax = _subplots((float(np.clip(6.5 * width / height + 2.0, 3.2, 7.0)), 7.0) if tall else (7.0, 4.2))
+    tall, size = _body_figure(both)
+    fig, ax = _subplots(size)
     tpc = ax.tripcolor(xy[:, 0], xy[:, 1], simplices, values, shading="gouraud", cmap="inferno")
     fig.colorbar(tpc, ax=ax, label=label, shrink=0.8 if tall else 1.0)
     if displaced is not None:
@@ -101,6 +110,50 @@ def plot_field(path: Path, nodes: np.ndarray, simplices: np.ndarray, values: np.
             edges = edges[~np.all(nodes[edges, 0] == 0.0, axis=1)]
         ax.add_collection(LineCollection(nodes[edges], colors="0.5", linewidths=0.8, linestyles="--",
                                          label="reference"))
+    ax.set_aspect("equal")
+    if tall:
+        from matplotlib.ticker import MaxNLocator
+
+        ax.xaxis.set_major_locator(MaxNLocator(nbins=2))
+    ax.set_xlabel(axis_names[0])
+    ax.set_ylabel(axis_names[1])
+    ax.set_title(textwrap.fill(_literal(title), 32 if tall else 70), fontsize=9)
+    fig.savefig(path, dpi=120, format="png")
+
+
+def plot_points(path: Path, points: np.ndarray, values: np.ndarray, label: str, title: str,
+                axis_names: tuple[str, str] = ("x [m]", "y [m]"), mirror: bool = False,
+                diverging: bool = False) -> None:
+    """Points of a 2D body (material points at their current positions) coloured by a value.
+
+    Parameters
+    ----------
+    points : (m, 2) positions, m
+    values : (m,) the value at each point, in the unit of ``label``
+    label : the colour bar's label (with its unit)
+    mirror : draw an axisymmetric section on both sides of its axis (r < 0 mirrored)
+    diverging : for a field of both signs (pressure: tension negative), a diverging colour
+        map over a range symmetric about 0 (white at 0); else, and for a field of one sign,
+        ``inferno``
+    """
+    points = np.asarray(points, dtype=float)
+    values = np.asarray(values, dtype=float)
+    if mirror:
+        points = np.vstack([points, points * np.array([-1.0, 1.0])])
+        values = np.concatenate([values, values])
+    tall, size = _body_figure(points)
+    fig, ax = _subplots(size)
+    kwargs: dict[str, Any] = {"cmap": "inferno"}
+    if diverging:  # a symmetric range: equal colours for equal magnitudes of either sign
+        lo, hi = float(np.min(values, initial=0.0)), float(np.max(values, initial=0.0))
+        if lo < 0.0 < hi:
+            kwargs = {"cmap": "RdBu_r", "vmin": -max(-lo, hi), "vmax": max(-lo, hi)}
+    # marker areas (pt^2) that tile the body without much overlap: about a third of the figure's area (the
+    # axes in it) over the points
+    area = 72.0**2 * size[0] * size[1] * 0.3 / max(points.shape[0], 1)
+    sc = ax.scatter(points[:, 0], points[:, 1], c=values, s=float(np.clip(area, 0.5, 40.0)), linewidths=0,
+                    **kwargs)
+    fig.colorbar(sc, ax=ax, label=label, shrink=0.8 if tall else 1.0)
     ax.set_aspect("equal")
     if tall:
         from matplotlib.ticker import MaxNLocator
