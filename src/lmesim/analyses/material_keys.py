@@ -26,7 +26,10 @@ MATERIAL = {
     "conductivity_W_mK": Key(_TABLE, None, "thermal conductivity, W/(m K): a number or {temperatures_K, values} "
                              "(piecewise linear, taken at each point's step-start temperature; "
                              "thermomechanical and material_point only)", number_or_table("positive")),
-    "heat_capacity_J_kgK": Key(float, None, "specific heat capacity, J/(kg K)", positive),
+    "heat_capacity_J_kgK": Key(_TABLE, None, "specific heat capacity (at constant strain), J/(kg K): a number or "
+                               "{temperatures_K, values} (piecewise linear, its energy integrated exactly; a latent "
+                               "heat as a peak: docs/materials.md; thermomechanical and material_point only)",
+                               number_or_table("positive")),
     "young_Pa": Key(float, None, "Young's modulus, Pa", positive),
     "poisson": Key(float, None, "Poisson's ratio, in (-1, 0.5)", in_range(-1.0, 0.5)),
     "expansion_1_K": Key(float, None, "linear thermal expansion coefficient alpha, 1/K"),

@@ -15,8 +15,20 @@ import numpy as np
 
 from lmesim.core.errors import InputError
 from lmesim.materials import flow_stress as fs
-from lmesim.materials.tables import Tabulated, TemperatureTable
-from lmesim.materials.update import ALPHA, C_E, HEATING, KAPPA, KAPPA0, MU, N_ELASTIC, RHO_C, T_REF, T_SF
+from lmesim.materials.tables import Tabulated, TemperatureTable, capacity_block, table_of
+from lmesim.materials.update import (
+    ALPHA,
+    C_E,
+    CAP_TABLE,
+    HEATING,
+    KAPPA,
+    KAPPA0,
+    MU,
+    N_ELASTIC,
+    RHO_C,
+    T_REF,
+    T_SF,
+)
 
 #: Allowed values of :attr:`Material.heating`.
 HEATING_MODES = ("variational", "taylor_quinney")
@@ -26,6 +38,7 @@ HEATING_MODES = ("variational", "taylor_quinney")
 #: temperature derivatives enter the tangent) or piecewise linearly (docs/materials.md).
 TABULATED: dict[str, tuple[str, bool]] = {
     "conductivity_W_mK": ("positive", False),
+    "heat_capacity_J_kgK": ("positive", False),
 }
 
 
@@ -196,7 +209,9 @@ class Material:
     name : label used in outputs
     density_kg_m3 : reference density rho0
     young_Pa, poisson : elastic constants at the reference temperature
-    heat_capacity_J_kgK : specific heat c (constant)
+    heat_capacity_J_kgK : specific heat c at constant strain: a number or a table of temperature
+        (piecewise linear; the heat-capacity energy is then integrated exactly,
+        :func:`lmesim.materials.update.capacity_energy`); a Tabulated's float is c(T_r)
     conductivity_W_mK : Fourier conductivity k: a number, or a table of temperature
         (``{temperatures_K, values}`` or a :class:`~lmesim.materials.tables.TemperatureTable`),
         piecewise linear, evaluated at each point's step-start temperature (lagged:
@@ -305,8 +320,18 @@ class Material:
         return self.young_Pa / (3.0 * (1.0 - 2.0 * self.poisson))
 
     def pack(self) -> np.ndarray:
-        """Elastic/thermal vector for the update kernel (indices in ``update``)."""
+        """Elastic/thermal vector for the update kernel (indices in ``update``), with the blocks of the
+        temperature tables after the first ``N_ELASTIC`` slots (their offsets in the table slots)."""
         out = np.zeros(N_ELASTIC)
+        blocks = []
+
+        def append(slot: int, block: np.ndarray) -> None:
+            out[slot] = N_ELASTIC + sum(b.size for b in blocks)
+            blocks.append(block)
+
+        cap = table_of(self.heat_capacity_J_kgK)
+        if cap is not None:
+            append(CAP_TABLE, capacity_block(cap, self.density_kg_m3))
         out[MU] = self.shear_modulus_Pa
         out[KAPPA] = self.bulk_modulus_Pa
         out[KAPPA0] = self.bulk_modulus_Pa
@@ -316,7 +341,7 @@ class Material:
         out[T_SF] = self.stress_free_K
         out[RHO_C] = self.density_kg_m3 * self.heat_capacity_J_kgK
         out[HEATING] = 1.0 if self.heating == "taylor_quinney" else 0.0
-        return out
+        return np.concatenate([out, *blocks])
 
     def conductivity_at(self, T: np.ndarray | float) -> np.ndarray:
         """Conductivity k(T), W/(m K), at temperatures T (K): the table where there is one."""

@@ -239,9 +239,12 @@ def capacity_block(table: TemperatureTable, scale: float = 1.0) -> np.ndarray:
     T, y = table.T, table.y * scale
     h = np.diff(T)
     b = np.diff(y) / h
-    a = y[:-1] - b * T[:-1]  # y = a + b T on each piece
+    x = h / T[:-1]
+    L = np.log1p(x)
     C0 = np.concatenate([[0.0], np.cumsum(0.5 * (y[:-1] + y[1:]) * h)])
-    C1 = np.concatenate([[0.0], np.cumsum(a * np.log(T[1:] / T[:-1]) + b * h)])
+    # int (y_i + b (s - T_i)) / s ds = y_i log(T/T_i) + b T_i (x - log(1 + x)), x = (T - T_i) / T_i: no
+    # cancellation between a large intercept and slope on a steep piece
+    C1 = np.concatenate([[0.0], np.cumsum(y[:-1] * L + b * T[:-1] * (x - L))])
     return np.concatenate([[float(T.size)], T, y, C0, C1])
 
 
@@ -324,9 +327,10 @@ def capacity_eval(block, o, T):
     Ti, Tj = block[o + 1 + i], block[o + 2 + i]
     yi, yj = block[o + 1 + n + i], block[o + 2 + n + i]
     b = (yj - yi) / (Tj - Ti)
-    a = yi - b * Ti
     tau = T - Ti
     y = yi + b * tau
+    x = tau / Ti
+    L = math.log1p(x)
     c0 = block[o + 1 + 2 * n + i] + yi * tau + 0.5 * b * tau * tau
-    c1 = block[o + 1 + 3 * n + i] + a * math.log(T / Ti) + b * tau
+    c1 = block[o + 1 + 3 * n + i] + yi * L + b * Ti * (x - L)  # as in capacity_block: no cancellation
     return y, c0, c1

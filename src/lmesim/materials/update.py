@@ -11,7 +11,10 @@ with the Hencky energy ``W^e = s(T) [mu |dev e|^2 + kappa/2 (tr e)^2] - 3 kappa 
 ``e = 1/2 log(F^eT F^e)``, ``s(T) = 1 - c_E (T - T_r)`` (temperature-dependent moduli,
 ``c_E = 0`` by default; ``T_sf`` the stress-free temperature, ``T_r`` unless the
 analysis sets it, e.g. to the initial temperature of a hot start), and the heat-capacity
-energy ``W^T = rho0 c [(T - T_r) - T log(T/T_r)]``.
+energy ``W^T = rho0 c [(T - T_r) - T log(T/T_r)]``. Tabulated data (``Material.pack`` appends their
+blocks): ``W^T`` integrated exactly for a tabulated ``c(T)`` (:func:`capacity_energy`), ``s(T) =
+E(T) / E(T_r)`` for a tabulated E and the thermal strain ``int alpha dT`` for a tabulated alpha
+(:func:`thermal_functions`), a flow-stress factor ``g(T)`` on every plastic energy (:func:`flow_factor`).
 The flow-stress laws are true-stress laws: ``W^p``, ``D`` and ``psi*_v`` are per thermally
 dilated volume and carry the factor ``J_th = exp(3 alpha (T - T_sf) / s)`` (at T for ``W^p``,
 at T_n for the dissipated parts), so that they bound ``tau / J_th``.
@@ -44,12 +47,17 @@ import numpy as np
 
 from lmesim.core.jit import njit, prange
 from lmesim.materials.flow_stress import frozen_terms, law_terms
+from lmesim.materials.tables import capacity_eval, cubic_eval
 
 #: Indices into the packed elastic/thermal parameter vector (see Material.pack). HEATING is
 #: 0 for the variational heating, 1 for the classic Taylor-Quinney form (see below).
-MU, KAPPA, ALPHA, C_E, T_REF, RHO_C, KAPPA0, HEATING, T_SF = range(9)
-#: length of the packed elastic/thermal vector
-N_ELASTIC = 9
+#: CAP_TABLE, S_TABLE, ALPHA_TABLE and YIELD_TABLE hold the offsets (0: none) of the blocks
+#: of the temperature tables appended after the first N_ELASTIC slots
+#: (:mod:`lmesim.materials.tables`): rho0 c(T) (piecewise linear), s(T) = E(T) / E(T_r),
+#: alpha(T) and the flow-stress factor g(T) (monotone cubics).
+MU, KAPPA, ALPHA, C_E, T_REF, RHO_C, KAPPA0, HEATING, T_SF, CAP_TABLE, S_TABLE, ALPHA_TABLE, YIELD_TABLE = range(13)
+#: length of the packed elastic/thermal vector before its table blocks
+N_ELASTIC = 13
 SQ32 = math.sqrt(1.5)
 
 #: status codes of the update
@@ -122,28 +130,93 @@ def _mm(a: np.ndarray, b: np.ndarray, out: np.ndarray, ta: bool = False) -> np.n
 
 
 @njit(cache=True, inline="always")
+def modulus_factor(T, elastic):
+    """``s(T)`` scaling the moduli, with ``s'``, ``s''``: ``E(T) / E(T_r)`` of a tabulated E (monotone
+    cubic), else ``1 - c_E (T - T_r)``."""
+    o = int(elastic[S_TABLE])
+    if o > 0:
+        s, s1, s2, _ = cubic_eval(elastic, o, T)
+        return s, s1, s2
+    c_e = elastic[C_E]
+    return 1.0 - c_e * (T - elastic[T_REF]), -c_e, 0.0
+
+
+@njit(cache=True, inline="always")
+def thermal_functions(T, elastic):
+    """``(s, s', s'', m, m', m'')``: the modulus factor and the thermal-stress function ``m(T)`` of
+    ``U = s kappa theta^2 / 2 - 3 kappa0 m theta``, with T-derivatives.
+
+    ``m = eps_th(T)``, the free linear thermal strain ``int_{T_sf}^T alpha dT`` (``alpha (T - T_sf)``
+    for a constant alpha, a tabulated alpha's monotone cubic integrated otherwise), times ``s(T)``
+    when E is tabulated: then the stress is ``kappa(T) (theta - 3 eps_th)`` and the free dilatation
+    ``3 eps_th``, whatever E does. Without an E table the thesis's form holds, ``m = alpha (T - T_sf)``
+    unscaled, free dilatation ``3 alpha (T - T_sf) / s``.
+    """
+    s, s1, s2 = modulus_factor(T, elastic)
+    o = int(elastic[ALPHA_TABLE])
+    if o > 0:
+        a, a1, _, integral = cubic_eval(elastic, o, T)
+        eps = integral - cubic_eval(elastic, o, elastic[T_SF])[3]
+        e1, e2 = a, a1
+    else:
+        alpha = elastic[ALPHA]
+        eps, e1, e2 = alpha * (T - elastic[T_SF]), alpha, 0.0
+    if int(elastic[S_TABLE]) > 0:
+        return s, s1, s2, s * eps, s1 * eps + s * e1, s2 * eps + 2.0 * s1 * e1 + s * e2
+    return s, s1, s2, eps, e1, e2
+
+
+@njit(cache=True, inline="always")
+def capacity_energy(T, elastic):
+    """The heat-capacity energy ``W^T(T)`` with ``dW^T/dT``, ``d2W^T/dT2``, J/m^3 (T > 0).
+
+    Constant ``rho0 c``: ``W^T = rho0 c [(T - T_r) - T log(T / T_r)]``. Tabulated ``rho0 c(T)``
+    (piecewise linear): ``W^T = int_{T_r}^T rho0 c dT - T int_{T_r}^T rho0 c / T dT``, exact on
+    the linear pieces, so that ``-T d2W^T/dT2 = rho0 c(T)``, the entropy ``-dW^T/dT`` is zero at
+    ``T_r`` and the internal energy ``W^T - T dW^T/dT = int_{T_r}^T rho0 c dT``.
+    """
+    Tr = elastic[T_REF]
+    o = int(elastic[CAP_TABLE])
+    if o > 0:
+        y, c0, c1 = capacity_eval(elastic, o, T)
+        _, r0, r1 = capacity_eval(elastic, o, Tr)
+        return (c0 - r0) - T * (c1 - r1), -(c1 - r1), -y / T
+    rho_c = elastic[RHO_C]
+    return rho_c * ((T - Tr) - T * math.log(T / Tr)), -rho_c * math.log(T / Tr), -rho_c / T
+
+
+@njit(cache=True, inline="always")
+def flow_factor(T, elastic):
+    """The tabulated flow-stress factor ``g(T)`` with ``g'``, ``g''`` (1, 0, 0 without a table)."""
+    o = int(elastic[YIELD_TABLE])
+    if o > 0:
+        g, g1, g2, _ = cubic_eval(elastic, o, T)
+        return g, g1, g2
+    return 1.0, 0.0, 0.0
+
+
+@njit(cache=True, inline="always")
 def volumetric_energy(theta, T, elastic):
     """The volumetric part ``U(theta, T)`` of the elastic energy and its derivatives, J/m^3.
 
-    ``W^e = s(T) mu |dev e|^2 + U(tr e, T)`` with ``U = s(T) kappa theta^2 / 2 - 3 kappa alpha
-    (T - T_sf) theta`` and ``theta = tr e = log J`` (the plastic flow is isochoric): everything
-    in ``W_n`` that depends on ``J`` (formulation notes section 2). The locking-free body
-    (:mod:`lmesim.physics.volumetric`) evaluates it at a patch-averaged ``J``; keep it the one
-    place that defines the volumetric energy.
+    ``W^e = s(T) mu |dev e|^2 + U(tr e, T)`` with ``U = s(T) kappa theta^2 / 2 - 3 kappa0 m(T) theta``
+    (:func:`thermal_functions`: ``m = alpha (T - T_sf)`` for constant data) and ``theta = tr e =
+    log J`` (the plastic flow is isochoric): everything in ``W_n`` that depends on ``J``
+    (formulation notes section 2). The locking-free body (:mod:`lmesim.physics.volumetric`)
+    evaluates it at a patch-averaged ``J``; keep it the one place that defines the volumetric energy.
 
     Returns (U, dU/dtheta, d2U/dtheta2, dU/dT, d2U/dtheta dT, d2U/dT2).
     """
-    kappa, alpha, c_e, Tr, kappa0, Tsf = (elastic[KAPPA], elastic[ALPHA], elastic[C_E], elastic[T_REF],
-                                          elastic[KAPPA0], elastic[T_SF])
-    s = 1.0 - c_e * (T - Tr)
-    s_T = -c_e
-    thermal = 3.0 * kappa0 * alpha * (T - Tsf)
+    kappa, kappa0 = elastic[KAPPA], elastic[KAPPA0]
+    s, s_T, s_TT, m, m_T, m_TT = thermal_functions(T, elastic)
+    thermal = 3.0 * kappa0 * m
     U = 0.5 * s * kappa * theta * theta - thermal * theta
     U_th = s * kappa * theta - thermal
     U_thth = s * kappa
-    U_T = 0.5 * s_T * kappa * theta * theta - 3.0 * kappa0 * alpha * theta
-    U_thT = s_T * kappa * theta - 3.0 * kappa0 * alpha
-    return U, U_th, U_thth, U_T, U_thT, 0.0
+    U_T = 0.5 * s_T * kappa * theta * theta - 3.0 * kappa0 * m_T * theta
+    U_thT = s_T * kappa * theta - 3.0 * kappa0 * m_T
+    U_TT = 0.5 * s_TT * kappa * theta * theta - 3.0 * kappa0 * m_TT * theta
+    return U, U_th, U_thth, U_T, U_thT, U_TT
 
 
 @njit(cache=True)
@@ -170,8 +243,7 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
     W_new (free energy), dissipated energy of the step (J/m^3), Kirchhoff Mises stress (Pa),
     dp, status].
     """
-    mu, alpha, c_e, Tr, rho_c = elastic[MU], elastic[ALPHA], elastic[C_E], elastic[T_REF], elastic[RHO_C]
-    Tsf = elastic[T_SF]  # stress-free temperature: thermal strain 3 alpha (T - T_sf)
+    mu = elastic[MU]
     Ainv = _inv3(Fp_n)
     Fe = _mm(F, Ainv, np.empty((3, 3)))
     Ce = _mm(Fe, Fe, np.empty((3, 3)), True)
@@ -181,7 +253,11 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
         scalars[:] = np.nan
         scalars[9] = BAD_JACOBIAN
         return
-    if not (1.0 - c_e * (max(T, T_n) - Tr) > 0.05):
+    # s(T): E(T) / E(T_r) (a positive table stays positive) or the linear 1 - c_E (T - T_r), refused below 0.05
+    s, s_T, s_TT, m, m_T, m_TT = thermal_functions(T, elastic)
+    s_n, _, _, m_n, _, _ = thermal_functions(T_n, elastic)
+    floor = 0.0 if int(elastic[S_TABLE]) > 0 else 0.05
+    if not (min(s, s_n) > floor):
         scalars[:] = np.nan
         scalars[9] = MODULI_VANISH
         return
@@ -193,19 +269,20 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
     dev = eps - theta / 3.0
     r = math.sqrt(dev[0] ** 2 + dev[1] ** 2 + dev[2] ** 2)
     N = dev / r if r > 0.0 else np.zeros(3)
-    s = 1.0 - c_e * (T - Tr)
-    s_T = -c_e
     # classic Taylor-Quinney heating: the dissipation is not scaled by T / T_n (Tq = T_n)
     classic = elastic[HEATING] != 0.0
     Tq = T_n if classic else T
 
     # the laws give true (Cauchy-like) stresses: scale their energies from the thermally
-    # dilated volume to the reference one, J_th = exp(v), v = 3 alpha (T - T_sf) / s(T)
-    v1 = 3.0 * alpha * (1.0 - c_e * (Tsf - Tr)) / (s * s)
-    v2 = 6.0 * alpha * c_e * (1.0 - c_e * (Tsf - Tr)) / (s * s * s)
-    Jth = math.exp(3.0 * alpha * (T - Tsf) / s)
-    s_n = 1.0 - c_e * (T_n - Tr)
-    vol = (Jth, v1 * Jth, (v2 + v1 * v1) * Jth, math.exp(3.0 * alpha * (T_n - Tsf) / s_n))
+    # dilated volume to the reference one, J_th = exp(v), v = 3 m(T) / s(T) (= 3 alpha (T - T_sf) / s
+    # for constant data), times the tabulated flow-stress factor g(T) (1 without a table)
+    v1 = 3.0 * (m_T * s - m * s_T) / (s * s)
+    v2 = 3.0 * (m_TT * s - m * s_TT) / (s * s) - 2.0 * s_T * v1 / s
+    Jth = math.exp(3.0 * m / s)
+    g, g_T, g_TT = flow_factor(T, elastic)
+    J1, J2 = v1 * Jth, (v2 + v1 * v1) * Jth
+    vol = (g * Jth, g_T * Jth + g * J1, g_TT * Jth + 2.0 * g_T * J1 + g * J2,
+           flow_factor(T_n, elastic)[0] * math.exp(3.0 * m_n / s_n))
     frozen = frozen_terms(kinds, params, trans, widths, T, T_n, p_n, vol)
 
     # --- scalar return map: minimise over dp >= 0 (safeguarded Newton on a monotone f)
@@ -255,14 +332,14 @@ def update_point(F, T, Fp_n, p_n, T_n, rho_eta_n, W_n, dt, elastic, kinds, param
     re = r - SQ32 * dp
     Wdev = mu * re * re
     U, W_th, W_thth, U_T, W_thT, U_TT = volumetric_energy(theta, T, elastic)
-    W_T_cap = rho_c * ((T - Tr) - T * math.log(T / Tr))
+    W_T_cap, W_T_cap1, W_T_cap2 = capacity_energy(T, elastic)
     W_new = s * Wdev + U + Wp[0] + W_T_cap
     ratio = Tq / T_n
     dissip = (D[0] - D_n) + dp * V[1]           # energy dissipated in the step, J/m^3
     value = W_new - W_n + rho_eta_n * (T - T_n) + ratio * (D[0] - D_n) + dt * V[0]
-    dW_dT = s_T * Wdev + U_T + Wp[3] - rho_c * math.log(T / Tr)
+    dW_dT = s_T * Wdev + U_T + Wp[3] + W_T_cap1
     E_T = dW_dT + rho_eta_n
-    E_TT = Wp[5] - rho_c / T + U_TT
+    E_TT = Wp[5] + W_T_cap2 + U_TT + s_TT * Wdev
     if not classic:
         E_T += dissip / T_n
         if plastic:
