@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -20,7 +21,7 @@ from scipy.integrate import quad
 
 from lmesim.core.fields import FieldStore
 from lmesim.materials import ConstitutiveUpdate, Material, single_law
-from lmesim.materials.tables import TemperatureTable, capacity_block, capacity_eval
+from lmesim.materials.tables import TemperatureTable, capacity_block, capacity_eval, cubic_block, cubic_values
 from lmesim.materials.update import capacity_energy
 
 from .conftest import STEEL
@@ -101,3 +102,110 @@ def test_derivatives_with_a_tabulated_capacity_match_finite_differences(kind):
     for errors in tangent_errors(update, store, F, T, 1e-3):
         for block in ("P", "FF", "FT", "dWdT", "TT"):
             assert errors[block] < 1e-6, f"{block}: {errors[block]:.2e}"
+
+
+# -- E(T), alpha(T): monotone cubics ------------------------------------------------------------
+#: E(T) in Pa with a steep drop (ASME-like to 870 K, then softer), alpha(T) with a transformation dip
+E_TABLE = {"temperatures_K": [293.15, 473.15, 673.15, 873.15, 1073.15, 1273.15],
+           "values": [200e9, 190e9, 170e9, 120e9, 40e9, 15e9]}
+ALPHA_TABLE = {"temperatures_K": [293.15, 700.0, 1000.0, 1020.0, 1130.0, 1150.0, 1500.0],
+               "values": [1.2e-5, 1.5e-5, 1.8e-5, 0.0, 0.0, 2.0e-5, 2.0e-5]}
+TABULATED = {
+    "E": dict(young_Pa=E_TABLE, modulus_temperature_coefficient_1_K=0.0),
+    "alpha": dict(expansion_1_K=ALPHA_TABLE),
+    "E_alpha_c": dict(young_Pa=E_TABLE, modulus_temperature_coefficient_1_K=0.0, expansion_1_K=ALPHA_TABLE,
+                      heat_capacity_J_kgK=C_TABLE),
+}
+
+
+def test_monotone_cubic_kernel_and_numpy_twin_agree_and_do_not_overshoot():
+    from lmesim.materials.tables import cubic_eval
+
+    table = TemperatureTable.from_value(ALPHA_TABLE)
+    block = cubic_block(table)
+    T = np.linspace(250.0, 1600.0, 2701)
+    y, y1, y2, integral = cubic_values(block, T)
+    kernel = np.array([cubic_eval(block, 0, t) for t in T])
+    np.testing.assert_allclose(kernel, np.stack([y, y1, y2, integral], axis=1), rtol=1e-13, atol=1e-20)
+    knots = np.asarray(ALPHA_TABLE["temperatures_K"])
+    np.testing.assert_allclose(cubic_values(block, knots)[0], ALPHA_TABLE["values"], atol=1e-20)  # interpolates
+    assert y.min() >= 0.0 and y.max() <= 2.0e-5 * (1 + 1e-14)  # monotone between knots: no overshoot
+    h = 1e-4
+    inner = (T > 300.0) & (T < 1490.0) & (np.min(np.abs(T[:, None] - knots[None, :]), axis=1) > 1e-2)
+    for k, d in enumerate((y1, y2)):
+        fd = (cubic_values(block, T + h)[k] - cubic_values(block, T - h)[k]) / (2 * h)
+        np.testing.assert_allclose(d[inner], fd[inner], rtol=1e-6, atol=1e-6 * np.abs(d).max())
+    # C1 at the knots (the slope is continuous), flat at and beyond the ends
+    for t in knots:
+        left, right = cubic_values(block, t - 1e-9)[1], cubic_values(block, t + 1e-9)[1]
+        assert abs(left - right) < 1e-6 * np.abs(y1).max()
+    assert cubic_values(block, 250.0)[0] == 1.2e-5 and cubic_values(block, 250.0)[1] == 0.0
+    for t in (250.0, 800.0, 1015.0, 1400.0, 1600.0):
+        exact = quad(lambda s: float(cubic_values(block, s)[0]), knots[0], t, points=list(knots), limit=400)[0]
+        assert float(cubic_values(block, t)[3]) == pytest.approx(exact, rel=1e-10, abs=1e-16)
+
+
+@pytest.mark.parametrize("kind", ["elastic", "plastic"])
+@pytest.mark.parametrize("name", list(TABULATED))
+@pytest.mark.parametrize("T_prev", [640.0, 1010.0])
+def test_derivatives_with_tabulated_modulus_and_expansion_match_finite_differences(name, kind, T_prev):
+    from lmesim.materials.checks import probe_state, tangent_errors
+
+    mat = _material(**TABULATED[name])
+    update = ConstitutiveUpdate(dataclasses.replace(mat, stress_free_temperature_K=500.0))
+    store, F, T = probe_state(update, kind, T_prev, np.random.default_rng(21))
+    res = update.evaluate(store, F, T, 1e-3)
+    assert np.all(res.status == 0)
+    if kind == "plastic":
+        assert np.all(res.dp > 0)
+    for errors in tangent_errors(update, store, F, T, 1e-3):
+        for block in ("P", "FF", "FT", "dWdT", "TT"):
+            assert errors[block] < 1e-6, f"{block}: {errors[block]:.2e}"
+        assert errors["symmetry"] < 1e-13
+
+
+def test_volumetric_energy_with_tables_is_its_formula_and_its_derivatives_are_exact():
+    """U = s kappa theta^2 / 2 - 3 kappa0 s eps_th theta with s = E(T)/E(T_r), eps_th = int_{T_sf}^T alpha."""
+    from lmesim.materials.update import volumetric_energy
+
+    mat = dataclasses.replace(_material(**TABULATED["E_alpha_c"]), stress_free_temperature_K=400.0)
+    e = mat.pack()
+    kappa = mat.bulk_modulus_Pa
+    for theta, T in ((0.004, 700.0), (-0.01, 1010.0), (0.02, 1140.0)):
+        s = float(mat.modulus_factor(T))
+        eps = quad(lambda t: float(cubic_values(cubic_block(TemperatureTable.from_value(ALPHA_TABLE)), t)[0]),
+                   400.0, T, points=ALPHA_TABLE["temperatures_K"], limit=400)[0]
+        E = TemperatureTable.from_value(E_TABLE)
+        assert s == pytest.approx(float(E.cubic(T) / E.cubic(mat.reference_temperature_K)), rel=1e-14)
+        assert float(mat.thermal_strain(T)) == pytest.approx(eps, rel=1e-10)
+        U = volumetric_energy(theta, T, e)
+        assert U[0] == pytest.approx(0.5 * s * kappa * theta**2 - 3 * kappa * s * eps * theta, rel=1e-12)
+        h = 1e-3
+        Up, Um = volumetric_energy(theta, T + h, e), volumetric_energy(theta, T - h, e)
+        assert U[3] == pytest.approx((Up[0] - Um[0]) / (2 * h), rel=1e-6)
+        assert U[4] == pytest.approx((Up[1] - Um[1]) / (2 * h), rel=1e-6)
+        assert U[5] == pytest.approx((Up[3] - Um[3]) / (2 * h), rel=1e-5, abs=1e-6 * abs(U[3]))
+        ht = 1e-7
+        assert U[1] == pytest.approx((volumetric_energy(theta + ht, T, e)[0] - volumetric_energy(theta - ht, T, e)[0])
+                                     / (2 * ht), rel=1e-7)
+
+
+def test_free_expansion_is_stress_free_and_the_clamped_stress_is_kappa_of_T_times_the_thermal_strain():
+    """With a tabulated E the free dilatation is 3 eps_th(T) whatever E does (not 3 eps_th / s), and a point held
+    at F = I carries the pressure 3 kappa(T) eps_th(T)."""
+    mat = _material(**TABULATED["E_alpha_c"])
+    update = ConstitutiveUpdate(mat)
+    temps = np.array([600.0, 1010.0, 1200.0])
+    store = FieldStore(temps.size)
+    update.init_state(store, mat.reference_temperature_K)
+    eps = mat.thermal_strain(temps)
+    assert np.all(eps > 0) and eps[2] > eps[1]
+    free = np.exp(eps)[:, None, None] * np.eye(3)
+    res = update.evaluate(store, free, temps, 1.0)
+    assert np.abs(res.P).max() < 1e-6 * mat.young_Pa * eps.max()
+    np.testing.assert_allclose(mat.thermal_dilatation(temps), np.exp(3 * eps), rtol=1e-14)
+    held = update.evaluate(store, np.broadcast_to(np.eye(3), (3, 3, 3)).copy(), temps, 1.0)
+    E_T = TemperatureTable.from_value(E_TABLE).cubic(temps)  # the table's cubic at T, Pa
+    kappa_T = E_T / (3 * (1 - 2 * STEEL["poisson"]))
+    for i in range(3):
+        np.testing.assert_allclose(np.diag(held.P[i]), -3 * kappa_T[i] * eps[i], rtol=1e-12)

@@ -30,9 +30,13 @@ MATERIAL = {
                                "{temperatures_K, values} (piecewise linear, its energy integrated exactly; a latent "
                                "heat as a peak: docs/materials.md; thermomechanical and material_point only)",
                                number_or_table("positive")),
-    "young_Pa": Key(float, None, "Young's modulus, Pa", positive),
+    "young_Pa": Key(_TABLE, None, "Young's modulus, Pa: a number or {temperatures_K, values} (monotone cubic; the "
+                    "moduli and the thermal stress scale with E(T) / E(T_r); thermomechanical and material_point "
+                    "only)", number_or_table("positive")),
     "poisson": Key(float, None, "Poisson's ratio, in (-1, 0.5)", in_range(-1.0, 0.5)),
-    "expansion_1_K": Key(float, None, "linear thermal expansion coefficient alpha, 1/K"),
+    "expansion_1_K": Key(_TABLE, None, "linear thermal expansion coefficient alpha, 1/K: a number or {temperatures_K, "
+                         "values} of the instantaneous coefficient (monotone cubic; thermal strain int alpha dT from "
+                         "the stress-free temperature)", number_or_table("any")),
     "reference_temperature_K": Key(float, None, "reference temperature T_r of the free energy and of c_E, K "
                                    "(the material-point driver's stress-free temperature)", positive),
     "stress_free_temperature_K": Key(float, None, "temperature at which the given geometry is free of thermal "
@@ -105,8 +109,10 @@ def with_stress_free_temperature(material: Material, case: Case) -> Material:
     """
     T0 = case["initial"]["temperature_K"]
     given = case["material"].get("stress_free_temperature_K")
-    if given is not None and given != T0 and material.expansion_1_K != 0.0:
+    out = dataclasses.replace(material, stress_free_temperature_K=float(T0 if given is None else given))
+    strain = float(out.thermal_strain(T0))
+    if given is not None and given != T0 and strain != 0.0:
         logger.warning("%s: [material] stress_free_temperature_K = %g K differs from [initial] temperature_K = "
                        "%g K: the body starts with a thermal strain of %.3g %% and is not in equilibrium",
-                       case.src, given, T0, 100.0 * material.expansion_1_K * (T0 - given))
-    return dataclasses.replace(material, stress_free_temperature_K=float(T0 if given is None else given))
+                       case.src, given, T0, 100.0 * strain)
+    return out

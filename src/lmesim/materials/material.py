@@ -15,9 +15,10 @@ import numpy as np
 
 from lmesim.core.errors import InputError
 from lmesim.materials import flow_stress as fs
-from lmesim.materials.tables import Tabulated, TemperatureTable, capacity_block, table_of
+from lmesim.materials.tables import Tabulated, TemperatureTable, capacity_block, cubic_block, cubic_values, table_of
 from lmesim.materials.update import (
     ALPHA,
+    ALPHA_TABLE,
     C_E,
     CAP_TABLE,
     HEATING,
@@ -26,6 +27,7 @@ from lmesim.materials.update import (
     MU,
     N_ELASTIC,
     RHO_C,
+    S_TABLE,
     T_REF,
     T_SF,
 )
@@ -39,6 +41,8 @@ HEATING_MODES = ("variational", "taylor_quinney")
 TABULATED: dict[str, tuple[str, bool]] = {
     "conductivity_W_mK": ("positive", False),
     "heat_capacity_J_kgK": ("positive", False),
+    "young_Pa": ("positive", True),
+    "expansion_1_K": ("any", True),
 }
 
 
@@ -208,7 +212,10 @@ class Material:
     ----------
     name : label used in outputs
     density_kg_m3 : reference density rho0
-    young_Pa, poisson : elastic constants at the reference temperature
+    young_Pa, poisson : elastic constants at the reference temperature; young_Pa may be a table of
+        temperature (monotone cubic): the moduli then scale with ``s(T) = E(T) / E(T_r)`` (instead of
+        ``1 - c_E (T - T_r)``, which must then be 0) and the thermal stress with them, ``kappa(T)
+        (tr e - 3 eps_th)``; a Tabulated's float is E(T_r)
     heat_capacity_J_kgK : specific heat c at constant strain: a number or a table of temperature
         (piecewise linear; the heat-capacity energy is then integrated exactly,
         :func:`lmesim.materials.update.capacity_energy`); a Tabulated's float is c(T_r)
@@ -217,7 +224,8 @@ class Material:
         piecewise linear, evaluated at each point's step-start temperature (lagged:
         :func:`lmesim.materials.conduction.conduction_terms`); stored as a
         :class:`~lmesim.materials.tables.Tabulated` whose float is k(T_r)
-    expansion_1_K : linear thermal expansion alpha
+    expansion_1_K : linear thermal expansion alpha: a number or a table of temperature (the
+        instantaneous coefficient, monotone cubic), the thermal strain being ``int_{T_sf}^T alpha dT``
     reference_temperature_K : T_r of the free energy (entropy zero) and of the moduli
     modulus_temperature_coefficient_1_K : c_E in ``E(T) = E (1 - c_E (T - T_r))``
     stress_free_temperature_K : T_sf, the temperature at which the reference configuration
@@ -297,6 +305,10 @@ class Material:
         if not self.modulus_temperature_coefficient_1_K >= 0.0:
             raise MaterialError(f"{where}: modulus_temperature_coefficient_1_K = "
                                 f"{self.modulus_temperature_coefficient_1_K} must be >= 0")
+        if table_of(self.young_Pa) is not None and self.modulus_temperature_coefficient_1_K != 0.0:
+            raise MaterialError(f"{where}: young_Pa is a table of temperature: modulus_temperature_coefficient_1_K = "
+                                f"{self.modulus_temperature_coefficient_1_K} would scale it twice (give one or the "
+                                "other)")
         self.flow.validate(f"{where} flow_stress")
         if self.heating not in HEATING_MODES:
             raise MaterialError(f"{where}: heating = {self.heating!r} must be one of "
@@ -332,6 +344,12 @@ class Material:
         cap = table_of(self.heat_capacity_J_kgK)
         if cap is not None:
             append(CAP_TABLE, capacity_block(cap, self.density_kg_m3))
+        young = table_of(self.young_Pa)
+        if young is not None:  # s(T) = E(T) / E(T_r): the cubic through the knots scaled by its value at T_r
+            append(S_TABLE, cubic_block(young, 1.0 / float(self.young_Pa)))
+        expansion = table_of(self.expansion_1_K)
+        if expansion is not None:
+            append(ALPHA_TABLE, cubic_block(expansion))
         out[MU] = self.shear_modulus_Pa
         out[KAPPA] = self.bulk_modulus_Pa
         out[KAPPA0] = self.bulk_modulus_Pa
@@ -360,15 +378,34 @@ class Material:
         sf = self.stress_free_temperature_K
         return self.reference_temperature_K if sf is None else float(sf)
 
+    def modulus_factor(self, T: np.ndarray | float) -> np.ndarray:
+        """``s(T)`` scaling the moduli: ``E(T) / E(T_r)`` of a tabulated E, else ``1 - c_E (T - T_r)``."""
+        T = np.asarray(T, dtype=float)
+        young = table_of(self.young_Pa)
+        if young is not None:
+            return cubic_values(cubic_block(young, 1.0 / float(self.young_Pa)), T)[0]
+        return 1.0 - self.modulus_temperature_coefficient_1_K * (T - self.reference_temperature_K)
+
+    def thermal_strain(self, T: np.ndarray | float) -> np.ndarray:
+        """Free linear thermal strain from T_sf to T: ``int_{T_sf}^T alpha dT`` (``alpha (T - T_sf)`` for a number)."""
+        T = np.asarray(T, dtype=float)
+        expansion = table_of(self.expansion_1_K)
+        if expansion is None:
+            return self.expansion_1_K * (T - self.stress_free_K)
+        block = cubic_block(expansion)
+        return cubic_values(block, T)[3] - cubic_values(block, self.stress_free_K)[3]
+
     def thermal_dilatation(self, T: np.ndarray | float) -> np.ndarray:
-        """Volume ratio J_th of free thermal expansion from T_sf to T: ``exp(3 alpha (T - T_sf) / s(T))``.
+        """Volume ratio J_th of free thermal expansion from T_sf to T: ``exp(3 alpha (T - T_sf) / s(T))``
+        (constant data), ``exp(3 int_{T_sf}^T alpha dT)`` with a tabulated E (``materials.update.thermal_functions``).
 
         The plastic energies of the laws are per thermally dilated volume and scaled by J_th,
         so the laws bound ``tau / J_th`` (= the Cauchy stress up to the elastic dilatation).
         """
-        T = np.asarray(T, dtype=float)
-        s = 1.0 - self.modulus_temperature_coefficient_1_K * (T - self.reference_temperature_K)
-        return np.exp(3.0 * self.expansion_1_K * (T - self.stress_free_K) / s)
+        eps = self.thermal_strain(T)
+        if table_of(self.young_Pa) is not None:
+            return np.exp(3.0 * eps)
+        return np.exp(3.0 * eps / self.modulus_factor(T))
 
     def melting_temperature_K(self) -> float:
         """Lowest Johnson-Cook melting temperature of the law (inf when none)."""
