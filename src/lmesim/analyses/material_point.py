@@ -27,6 +27,7 @@ from lmesim.core.schema import REQUIRED, Key, in_range, label, one_of, positive,
 from lmesim.core.timefunctions import TimeFunction
 from lmesim.materials.driver import (
     QUANTITIES,
+    DriverControl,
     DriverError,
     History,
     Loading,
@@ -70,7 +71,12 @@ VARIANT = {
 
 TIME = {
     "end_s": Key(float, REQUIRED, "end time, s", positive),
-    "dt_s": Key(float, REQUIRED, "time step (constant), s, at most end_s", positive),
+    "dt_s": Key(float, REQUIRED, "output time step (constant), s, at most end_s; the largest sub-step", positive),
+    "dt_min_s": Key(float, None, "smallest sub-step after cuts before the run stops, s, at most dt_s (default "
+                    "dt_s / 1024)", positive),
+    "cut": Key(float, 0.5, "sub-step reduction after a failed Newton, in (0, 1)", in_range(0.0, 1.0)),
+    "growth": Key(float, 1.5, "sub-step growth after an easy sub-step (Newton in <= 5 iterations), > 1; never "
+                  "beyond dt_s", lambda v: None if v > 1.0 else "must exceed 1"),
     "max_steps": MAX_STEPS,
 }
 
@@ -214,7 +220,8 @@ class MaterialPoint(Analysis):
         case = self.case
         self.material = build_material(case, case.src)
         self.runs = _loadings(case, case.src)
-        self._materials = [self._variant_material(beta) for _, _, beta in self.runs]
+        #: the material of each run (variant), in the order of ``runs``: what :meth:`steps` drives
+        self.variant_materials = [self._variant_material(beta) for _, _, beta in self.runs]
         for (name, _, _), raw in zip(self.runs, self._temperature_inputs(), strict=True):
             hottest = _hottest(raw, case["time"]["end_s"])
             melt = self.material.melting_temperature_K()
@@ -223,6 +230,10 @@ class MaterialPoint(Analysis):
                 raise case.error(f"{where} temperature_K reaches {hottest:g} K, at or above the melting temperature "
                                  f"{melt:g} K of the Johnson-Cook law (a solid model)")
         self._n_steps = check_time(case, case["time"])
+        t = case["time"]
+        if t["dt_min_s"] is not None and t["dt_min_s"] > t["dt_s"]:
+            raise case.error(f"[time] dt_min_s = {t['dt_min_s']:g} exceeds dt_s = {t['dt_s']:g}")
+        self.control = DriverControl(dt_min_s=t["dt_min_s"], cut=t["cut"], growth=t["growth"])
 
     def prepare(self, build_basis: bool = True) -> None:
         self.check()
@@ -242,8 +253,11 @@ class MaterialPoint(Analysis):
     def steps(self) -> Iterator[Step]:
         """All variants in lockstep on the shared time grid: one Step per time, written as it comes.
 
-        A variant that fails stops (its later rows are NaN) while the others go on; the
-        run then ends with a SolverError naming each failed variant, step and time.
+        Each variant takes every output step in one or more sub-steps: a sub-step whose
+        Newton fails is cut and retried (``[time] cut``, down to ``dt_min_s``) and the size
+        grows back by ``growth`` after easy sub-steps (:class:`~lmesim.materials.driver.DriverControl`).
+        A variant that fails at the smallest sub-step stops (its later rows are NaN) while the
+        others go on; the run then ends with a SolverError naming each failed variant, step and time.
         """
         tcfg = self.case["time"]
         times = step_times(tcfg["end_s"], tcfg["dt_s"])
@@ -251,8 +265,8 @@ class MaterialPoint(Analysis):
         self._rows: list[list[dict[str, float]]] = [[] for _ in self.runs]
         self._times: list[list[float]] = [[] for _ in self.runs]
         self._messages: list[str] = ["" for _ in self.runs]
-        iterators = [iterate_material_point(mat, loading, tcfg["end_s"], tcfg["dt_s"])
-                     for mat, (_, loading, _) in zip(self._materials, self.runs, strict=True)]
+        iterators = [iterate_material_point(mat, loading, tcfg["end_s"], tcfg["dt_s"], control=self.control)
+                     for mat, (_, loading, _) in zip(self.variant_materials, self.runs, strict=True)]
         active = [True] * len(iterators)
         for k, t in enumerate(times):
             for v, it in enumerate(iterators):
@@ -289,7 +303,7 @@ class MaterialPoint(Analysis):
         """(variant name, history so far, material) of every variant."""
         if not hasattr(self, "_rows"):
             return []
-        return [(name, history_of(self._times[v], self._rows[v]), self._materials[v])
+        return [(name, history_of(self._times[v], self._rows[v]), self.variant_materials[v])
                 for v, (name, _, _) in enumerate(self.runs)]
 
     def _suffixes(self) -> list[str]:
@@ -335,8 +349,11 @@ class MaterialPoint(Analysis):
         return metrics
 
     def summary_info(self) -> dict[str, Any]:
+        histories = self.histories
         return {"material": self.material.name, "material_source": self.material.source,
-                "path": self.case["loading"]["path"], "variants": [v["name"] for v in self.case.variants]}
+                "path": self.case["loading"]["path"], "variants": [v["name"] for v in self.case.variants],
+                "sub_steps": {name or self.case.name: h.substeps for name, h, _ in histories},
+                "step_cuts": {name or self.case.name: h.cuts for name, h, _ in histories}}
 
     def plots(self, history: Any, last: Step | None) -> list[PlotRequest]:
         return _plots(self.case, self.histories)
