@@ -18,8 +18,8 @@ pipeline's parts:
 * solve: ``ReducedFactor.solve`` with its residual check;
 * the rest (constraints, Newton bookkeeping, commits).
 
-Run: ``python benchmarks/bench_coupled_step.py [--divisions 40 120] [--steps 4]`` (the default
-has 14,883 unknowns: 41 x 121 nodes x 3 dofs).
+Run: ``python benchmarks/bench_coupled_step.py [--divisions 40 120] [--steps 4] [--volumetric
+nodal_patch|pointwise] [--points 1]`` (the default has 14,883 unknowns: 41 x 121 nodes x 3 dofs).
 """
 
 from __future__ import annotations
@@ -46,10 +46,11 @@ shape = "rz_section"
 r_outer_m = 0.01
 length_m = 0.03
 divisions = [{nr}, {nz}]
-points_per_simplex = 1
+points_per_simplex = {points}
 
 [basis]
 gamma = 1.8
+volumetric = "{volumetric}"
 
 [material]
 preset = "P265GH_table_4_3"
@@ -85,10 +86,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--divisions", type=int, nargs=2, default=[40, 120])
     parser.add_argument("--steps", type=int, default=4)
+    parser.add_argument("--volumetric", default="nodal_patch", choices=("nodal_patch", "pointwise"))
+    parser.add_argument("--points", type=int, default=1, help="material points per triangle")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "case.toml"
-        path.write_text(CASE.format(nr=args.divisions[0], nz=args.divisions[1], end=0.1 * args.steps))
+        path.write_text(CASE.format(nr=args.divisions[0], nz=args.divisions[1], end=0.1 * args.steps,
+                                   volumetric=args.volumetric, points=args.points))
         t0 = time.perf_counter()
         analysis = prepare(load_case(path))
         t_prepare = time.perf_counter() - t0
@@ -130,7 +134,8 @@ def main() -> None:
     n = analysis.problem.n_free
     print(f"machine: {platform.machine()} {platform.processor() or ''}, Python {platform.python_version()}")
     print(f"unknowns {analysis.body.size} (reduced {n}), material points {analysis.disc.points.count}, "
-          f"solver {analysis.problem.linear_solver_name}")
+          f"solver {analysis.problem.linear_solver_name}, volumetric {args.volumetric}, "
+          f"tangent entries {analysis.body.pattern.nnz}")
     print(f"prepare {t_prepare:.2f} s, initial state {t_initial:.2f} s; {args.steps} steps, {iterations} Newton "
           f"iterations ({checks} residual checks) in {wall:.2f} s: {wall / max(iterations, 1):.3f} s per iteration")
     rest = wall

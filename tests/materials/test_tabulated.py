@@ -209,3 +209,47 @@ def test_free_expansion_is_stress_free_and_the_clamped_stress_is_kappa_of_T_time
     kappa_T = E_T / (3 * (1 - 2 * STEEL["poisson"]))
     for i in range(3):
         np.testing.assert_allclose(np.diag(held.P[i]), -3 * kappa_T[i] * eps[i], rtol=1e-12)
+
+
+# -- the flow-stress factor g(T) ----------------------------------------------------------------
+G_TABLE = {"temperatures_K": [293.15, 673.15, 873.15, 1073.15, 1273.15], "values": [1.0, 1.0, 0.6, 0.2, 0.08]}
+
+
+@pytest.mark.parametrize("kind", ["elastic", "plastic"])
+@pytest.mark.parametrize("T_prev", [800.0, 1000.0])
+def test_derivatives_with_a_flow_stress_factor_match_finite_differences(kind, T_prev):
+    from lmesim.materials.checks import probe_state, tangent_errors
+
+    law = single_law("johnson_cook", 0.7, A_Pa=330e6, B_Pa=280e6, n=0.38, C=0.05, reference_strain_rate_1_s=0.05,
+                     thermal_softening=0.0)
+    mat = Material("g(T)", flow=law, flow_stress_factor=G_TABLE, **TABULATED["E_alpha_c"],
+                   **{k: v for k, v in STEEL.items() if k not in TABULATED["E_alpha_c"]})
+    update = ConstitutiveUpdate(mat)
+    store, F, T = probe_state(update, kind, T_prev, np.random.default_rng(31))
+    res = update.evaluate(store, F, T, 1e-3)
+    assert np.all(res.status == 0) and (kind == "elastic" or np.all(res.dp > 0))
+    for errors in tangent_errors(update, store, F, T, 1e-3):
+        for block in ("P", "FF", "FT", "dWdT", "TT"):
+            assert errors[block] < 1e-6, f"{block}: {errors[block]:.2e}"
+
+
+@pytest.mark.parametrize("T", [500.0, 900.0, 1100.0])
+def test_flow_stress_factor_scales_the_yield_stress(T):
+    """Isothermal plastic step of a rate-independent linear law: Kirchhoff Mises = g(T) J_th (s0 + H p)."""
+    law = single_law("linear", 0.6, yield_stress_Pa=400e6, hardening_modulus_Pa=1e9)
+    mat = _material(expansion_1_K=1.2e-5, flow_stress_factor=G_TABLE)
+    mat = dataclasses.replace(mat, flow=law)
+    g = float(mat.flow_factor(T))
+    assert g == pytest.approx(float(TemperatureTable.from_value(G_TABLE).cubic(T)))
+    update = ConstitutiveUpdate(mat)
+    store = FieldStore(1)
+    update.init_state(store, T)
+    J = float(mat.thermal_dilatation(T)) ** (1 / 3)
+    lam = 1.03
+    F = (J * np.diag([lam, lam**-0.5, lam**-0.5]))[None]
+    res = update.evaluate(store, F, np.array([T]), 1e-3)
+    assert res.dp[0] > 0
+    expected = g * J**3 * (400e6 + 1e9 * res.p[0])
+    assert res.mises_kirchhoff[0] == pytest.approx(expected, rel=1e-9)
+    with pytest.raises(Exception, match="flow_stress_factor: values must be > 0"):
+        _material(flow_stress_factor={"temperatures_K": [300.0, 400.0], "values": [1.0, 0.0]})

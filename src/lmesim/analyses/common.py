@@ -96,6 +96,17 @@ BASIS = {
                                "| false (none)", _correction),
 }
 
+#: [basis] of the analyses with a displacement field: BASIS plus the volumetric form
+MECHANICAL_BASIS = {
+    **BASIS,
+    "volumetric": Key(str, "nodal_patch",
+                      "volume change of the material points: \"nodal_patch\" (default: averaged over the points "
+                      "nearest each node, free of volumetric locking for nearly incompressible elasticity and "
+                      "plastic flow; docs/locking.md) | \"pointwise\" (each point its own, the thesis's form: locks "
+                      "near Poisson's ratio 1/2 or under sticking plastic flow at 3 or more points per triangle)",
+                      one_of("nodal_patch", "pointwise")),
+}
+
 PROBE = {
     "name": Key(str, REQUIRED, "probe name, used in history.csv column names", label),
     "point": Key(list, REQUIRED, "reference coordinates, m"),

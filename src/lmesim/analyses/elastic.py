@@ -17,7 +17,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from lmesim.analyses.base import Step, register
-from lmesim.analyses.common import BASIS, GEOMETRY, PROBE, REGION, MeshAnalysis, nodal_average
+from lmesim.analyses.common import GEOMETRY, MECHANICAL_BASIS, PROBE, REGION, MeshAnalysis, nodal_average
 from lmesim.analyses.material_keys import ALWAYS, fill_from_preset, require
 from lmesim.analyses.solver_keys import SOLVER, solver_options
 from lmesim.core.case import time_value
@@ -25,7 +25,7 @@ from lmesim.core.errors import SolverError
 from lmesim.core.outputs import FieldFrame, PlotRequest
 from lmesim.core.schema import REQUIRED, Key, label, one_of
 from lmesim.physics.conditions import NodalValue, Traction
-from lmesim.physics.elasticity import displacement_gradient, stress, von_mises
+from lmesim.physics.elasticity import displacement_gradient, von_mises
 from lmesim.solvers.elastic import ElasticProblem, RigidPlaten
 
 log = logging.getLogger(__name__)
@@ -76,7 +76,7 @@ class ElasticStatic(MeshAnalysis):
 
     name = "elastic_static"
     description = "static small-strain linear elasticity"
-    sections: ClassVar = {"geometry": GEOMETRY, "basis": BASIS, "reference": REFERENCE, "solver": SOLVER}
+    sections: ClassVar = {"geometry": GEOMETRY, "basis": MECHANICAL_BASIS, "reference": REFERENCE, "solver": SOLVER}
     arrays: ClassVar = {"probe": PROBE}
     material_keys: ClassVar = (*ALWAYS, "young_Pa", "poisson")
     bc_types = ELASTIC_BCS
@@ -134,16 +134,16 @@ class ElasticStatic(MeshAnalysis):
         m = self.case["material"]
         try:
             self.problem = ElasticProblem(self.bb, m["young_Pa"], m["poisson"], self._disps, self._tracts,
-                                          self._platens, **solver_options(self.case.get("solver")))
+                                          self._platens, **solver_options(self.case.get("solver")),
+                                          volumetric=self.case["basis"]["volumetric"])
         except ValueError as exc:
             raise self.case.error(f"[[bc]] rigid_platen: {exc}") from None
 
     def steps(self) -> Iterator[Step]:
         u = self.problem.solve()
-        m = self.case["material"]
         grad_u = displacement_gradient(self.bb, u)
         with np.errstate(over="ignore", invalid="ignore"):
-            sig = stress(grad_u, m["young_Pa"], m["poisson"])
+            sig = self.problem.stress(grad_u)
         u_nodes = self.node_sf.interpolate(u)
         with np.errstate(over="ignore", invalid="ignore"):
             sizes = [np.linalg.norm(u_nodes, axis=1), von_mises(sig), grad_u]

@@ -12,7 +12,7 @@ import logging
 
 from lmesim.core.case import Case
 from lmesim.core.schema import Key, in_range, non_negative, one_of, positive
-from lmesim.materials.material import Material
+from lmesim.materials.material import Material, MaterialError
 from lmesim.materials.tables import Tabulated, number_or_table
 
 logger = logging.getLogger(__name__)
@@ -54,13 +54,16 @@ MATERIAL = {
     "taylor_quinney_coefficient": Key(float, None, "beta of heating = \"taylor_quinney\", [0, 1] (default 0.9)",
                                       in_range(0.0, 1.0, closed=True)),
     "flow_stress": Key(list, None, "flow-stress law: [[material.flow_stress]] tables, one per temperature domain"),
+    "flow_stress_factor": Key(dict, None, "{temperatures_K, values}: a factor g(T) > 0 on the whole flow-stress law "
+                              "(monotone cubic; for a law without its own thermal softening; docs/materials.md)",
+                              number_or_table("positive")),
 }
 
 ALWAYS = ("preset", "name")
 
 #: keys only a body with an initial temperature field reads (the material-point driver starts
 #: from free thermal expansion at T_r instead)
-BODY_ONLY = ("stress_free_temperature_K",)
+BODY_ONLY = ("stress_free_temperature_K", "flow_stress_factor")
 
 
 def fill_from_preset(case: Case, keys: tuple[str, ...]) -> None:
@@ -101,15 +104,21 @@ def require(case: Case, keys: tuple[str, ...]) -> None:
 
 
 def with_stress_free_temperature(material: Material, case: Case) -> Material:
-    """The material with its stress-free temperature: ``[material] stress_free_temperature_K`` or the
-    initial temperature (a hot body given in its hot shape starts in equilibrium).
+    """The material of a body with the keys only a body reads (:data:`BODY_ONLY`): its stress-free
+    temperature, ``[material] stress_free_temperature_K`` or the initial temperature (a hot body given
+    in its hot shape starts in equilibrium), and ``[material] flow_stress_factor`` when given.
 
     A case that names a stress-free temperature other than the initial one starts with a thermal
     strain ``3 alpha (T0 - T_sf)`` on purpose: that is logged as a warning.
     """
     T0 = case["initial"]["temperature_K"]
     given = case["material"].get("stress_free_temperature_K")
-    out = dataclasses.replace(material, stress_free_temperature_K=float(T0 if given is None else given))
+    factor = case["material"].get("flow_stress_factor")
+    try:
+        out = dataclasses.replace(material, stress_free_temperature_K=float(T0 if given is None else given),
+                                  **({"flow_stress_factor": factor} if factor is not None else {}))
+    except MaterialError as exc:
+        raise case.error(f"[material] {exc}") from None
     strain = float(out.thermal_strain(T0))
     if given is not None and given != T0 and strain != 0.0:
         logger.warning("%s: [material] stress_free_temperature_K = %g K differs from [initial] temperature_K = "

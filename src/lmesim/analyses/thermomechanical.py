@@ -19,7 +19,7 @@ import numpy as np
 
 from lmesim.analyses.base import Step, register
 from lmesim.analyses.checkpointkeys import CHECKPOINT
-from lmesim.analyses.common import BASIS, GEOMETRY, PROBE, REGION
+from lmesim.analyses.common import GEOMETRY, MECHANICAL_BASIS, PROBE, REGION
 from lmesim.analyses.contact_keys import CONTACT_PLANE, ContactSpec, check_contact, contact_term
 from lmesim.analyses.material_keys import MATERIAL, with_stress_free_temperature
 from lmesim.analyses.material_point import build_material
@@ -132,7 +132,7 @@ class Thermomechanical(CoupledOutputs):
 
     name = "thermomechanical"
     description = "coupled finite-strain thermo-visco-plasticity (monolithic Newton, quasi-static or dynamic)"
-    sections: ClassVar = {"geometry": GEOMETRY, "basis": BASIS, "time": TIME, "dynamics": DYNAMICS,
+    sections: ClassVar = {"geometry": GEOMETRY, "basis": MECHANICAL_BASIS, "time": TIME, "dynamics": DYNAMICS,
                           "thermal": THERMAL, "solver": SOLVER, "initial": INITIAL, "checkpoint": CHECKPOINT,
                           "shape": OUTPUT_SHAPE}
     required_sections = ("geometry", "time", "material")
@@ -345,7 +345,7 @@ class Thermomechanical(CoupledOutputs):
         case = self.case
         self.update = ConstitutiveUpdate(self.material)
         conduction = case["thermal"]["conduction"] and case["thermal"]["mode"] == "coupled"
-        self.body = CoupledBody(self.bb, self.update, conduction)
+        self.body = CoupledBody(self.bb, self.update, conduction, volumetric=case["basis"]["volumetric"])
         dyn = case["dynamics"]
         mass = None
         if dyn["mode"] == "dynamic":

@@ -52,16 +52,6 @@ ENERGY_COLUMNS = ("kinetic_J", "external_work_J", "internal_energy_change_J", "h
 DEFAULT_FRAMES = 20
 
 
-def hencky_energy(F: np.ndarray, Fp: np.ndarray, mu: float, kappa: float) -> np.ndarray:
-    """Stored elastic energy ``mu |dev e|^2 + kappa/2 (tr e)^2`` (m,) J/m^3 with ``e = 1/2 log(Fe^T Fe)``."""
-    Fe = F @ np.linalg.inv(Fp)
-    lam = np.linalg.eigvalsh(np.einsum("mki,mkj->mij", Fe, Fe))
-    eps = 0.5 * np.log(np.maximum(lam, 1e-300))
-    tr = eps.sum(axis=1)
-    dev = eps - tr[:, None] / 3.0
-    return mu * (dev**2).sum(axis=1) + 0.5 * kappa * tr**2
-
-
 def contact_pressure(term: PlaneContact, u: np.ndarray, force: np.ndarray) -> tuple[float, float]:
     """Current contact area (m^2) and average contact pressure (Pa) of a plane contact.
 
@@ -140,8 +130,7 @@ class CoupledOutputs(MeshAnalysis):
         internal = float(np.dot(w, st["free_energy"] + st["T_prev"] * st["rho_eta"]))
         kinetic = 0.5 * float(state.v @ (self.problem.mass @ state.v)) if self.problem.dynamic else 0.0
         F = st["F_prev"]
-        elastic = float(np.dot(w, hencky_energy(F, st["Fp"], self.material.shear_modulus_Pa,
-                                                self.material.bulk_modulus_Pa)))
+        elastic = float(np.dot(w, self.body.stored_elastic_energy(F, st["Fp"])))
         return {"kinetic_J": kinetic, "internal_J": internal, "stored_elastic_J": elastic}
 
     def energy_balance(self, state: CoupledState) -> dict[str, float]:

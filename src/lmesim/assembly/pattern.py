@@ -43,6 +43,9 @@ class SparsityPattern:
     sf : shape functions at the material points (anything with ``offsets``, ``indices``,
         ``n_nodes`` and ``n_points``: the CSR point -> node adjacency)
     ncomp : unknowns per node (1: temperature; d: displacement), or a :class:`DofMap`
+    extra : optional ``(offsets, indices)`` CSR adjacency of further groups of nodes (e.g. the
+        nodes of a patch of points that share one volume change) whose pairs the pattern must
+        hold too; they widen the graph only (the kernels still run over the points of ``sf``)
 
     Attributes
     ----------
@@ -53,7 +56,7 @@ class SparsityPattern:
         chosen once by the number of point-node pairs (:func:`lmesim.core.jit.use_numba`)
     """
 
-    def __init__(self, sf, ncomp: int | DofMap = 1):
+    def __init__(self, sf, ncomp: int | DofMap = 1, extra: tuple[np.ndarray, np.ndarray] | None = None):
         n = sf.n_nodes
         self.dofmap = ncomp if isinstance(ncomp, DofMap) else DofMap.single(n, int(ncomp))
         ncomp = self.dofmap.stride
@@ -63,7 +66,13 @@ class SparsityPattern:
         build = graph if self.compiled else numpy_kernels
         self._fill = scatter if self.compiled else numpy_kernels
         self.node_ptr, self.node_points, self.node_entries = build.node_adjacency(offsets, nbr, n)
-        indptr, indices = build.node_graph(offsets, nbr, self.node_ptr, self.node_points, n)
+        if extra is None:
+            indptr, indices = build.node_graph(offsets, nbr, self.node_ptr, self.node_points, n)
+        else:  # the graph of the points and the extra groups together
+            g_off = np.concatenate([offsets, offsets[-1] + np.asarray(extra[0][1:], dtype=np.int64)])
+            g_nbr = np.concatenate([nbr, np.asarray(extra[1], dtype=np.int64)])
+            g_ptr, g_points, _ = build.node_adjacency(g_off, g_nbr, n)
+            indptr, indices = build.node_graph(g_off, g_nbr, g_ptr, g_points, n)
         if ncomp > 1:
             indptr, indices = build.expand_graph(indptr, indices, ncomp)
         self.indptr = indptr

@@ -30,6 +30,7 @@ from lmesim.materials.update import (
     S_TABLE,
     T_REF,
     T_SF,
+    YIELD_TABLE,
 )
 
 #: Allowed values of :attr:`Material.heating`.
@@ -255,6 +256,12 @@ class Material:
             would count the cold work twice).
     taylor_quinney_coefficient : beta_TQ in [0, 1] of ``heating = "taylor_quinney"``
         (0.9, the classic Taylor & Quinney 1934 value, by default); unused otherwise
+    flow_stress_factor : None, or a table of temperature ``g(T) > 0`` (monotone cubic) that
+        multiplies the whole flow-stress law: every plastic energy (``W^p`` at T, the dissipated
+        parts at T_n, as the law's own temperature dependence), so the flow stress is
+        ``g sigma_y``; for data given as a yield reduction against temperature on top of a law
+        without its own thermal softening (do not combine with Johnson-Cook's ``T*^m``: it would
+        soften twice)
     """
 
     name: str
@@ -271,11 +278,21 @@ class Material:
     source: str = ""
     heating: str = "variational"
     taylor_quinney_coefficient: float = 0.9
+    flow_stress_factor: TemperatureTable | Mapping | None = None
 
     def __post_init__(self) -> None:
         Tr = self.reference_temperature_K
         if not (isinstance(Tr, int | float) and math.isfinite(Tr) and Tr > 0.0):
             raise MaterialError(f"material {self.name!r}: reference_temperature_K = {Tr!r} must be a number > 0")
+        g = self.flow_stress_factor
+        if g is not None and not isinstance(g, TemperatureTable):
+            try:
+                g = TemperatureTable.from_value(g, "positive")
+            except ValueError as exc:
+                raise MaterialError(f"material {self.name!r}: flow_stress_factor: {exc}") from None
+            object.__setattr__(self, "flow_stress_factor", g)
+        if g is not None and not min(g.values) > 0.0:
+            raise MaterialError(f"material {self.name!r}: flow_stress_factor: values must be > 0")
         for key, (sign, cubic) in TABULATED.items():  # a table becomes a Tabulated: its value at T_r and the table
             v = getattr(self, key)
             if isinstance(v, Mapping | TemperatureTable | Tabulated):
@@ -350,6 +367,8 @@ class Material:
         expansion = table_of(self.expansion_1_K)
         if expansion is not None:
             append(ALPHA_TABLE, cubic_block(expansion))
+        if self.flow_stress_factor is not None:
+            append(YIELD_TABLE, cubic_block(self.flow_stress_factor))
         out[MU] = self.shear_modulus_Pa
         out[KAPPA] = self.bulk_modulus_Pa
         out[KAPPA0] = self.bulk_modulus_Pa
@@ -406,6 +425,14 @@ class Material:
         if table_of(self.young_Pa) is not None:
             return np.exp(3.0 * eps)
         return np.exp(3.0 * eps / self.modulus_factor(T))
+
+    def flow_factor(self, T: np.ndarray | float) -> np.ndarray:
+        """The flow-stress factor ``g(T)`` (1 without ``flow_stress_factor``): the update's flow stress is
+        ``g(T) sigma_y`` of :attr:`flow` (the dissipated parts at T_n)."""
+        T = np.asarray(T, dtype=float)
+        if self.flow_stress_factor is None:
+            return np.ones_like(T)
+        return cubic_values(cubic_block(self.flow_stress_factor), T)[0]
 
     def melting_temperature_K(self) -> float:
         """Lowest Johnson-Cook melting temperature of the law (inf when none)."""

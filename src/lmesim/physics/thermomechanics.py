@@ -44,6 +44,7 @@ from lmesim.materials.conduction import pulled_back_conductivity
 from lmesim.materials.state import ConstitutiveError, ConstitutiveUpdate, UpdateResult
 from lmesim.physics.kinematics import deformation_gradient, internal_force
 from lmesim.physics.terms import StepContext, Term, TermState, TermValue
+from lmesim.physics.volumetric import VOLUMETRIC_FORMS, NodalPatches, PatchTerms, VolumeAveraging
 
 
 @dataclass
@@ -56,7 +57,8 @@ class BodyTerms:
     heat_scale : J/K, the largest per-point thermal contribution
     data : (nnz,) tangent data in the coupled pattern (None unless asked for)
     F : (m, 3, 3) deformation gradient; T : (m,) K; grad_T : (m, 3) K/m at the points
-    update : the constitutive result at the points
+    update : the constitutive result at the points (with the patch-averaged volumetric part)
+    patch : what the tangent needs from the patch averaging (None when pointwise)
     """
 
     energy: float
@@ -68,6 +70,7 @@ class BodyTerms:
     T: np.ndarray
     grad_T: np.ndarray
     update: UpdateResult
+    patch: PatchTerms | None = None
 
 
 class CoupledBody:
@@ -80,9 +83,14 @@ class CoupledBody:
         the exact, symmetric Hessian
     update : the constitutive update of the body's material
     conduction : include Fourier conduction (False: adiabatic points)
+    volumetric : ``"nodal_patch"`` (default): the volumetric energy at the volume ratio of
+        nodal patches of points, free of volumetric locking (:mod:`lmesim.physics.volumetric`);
+        ``"pointwise"``: at each point's own ``J`` (the thesis's form; locks when nearly
+        incompressible at more than one point per triangle)
     """
 
-    def __init__(self, bb: BodyBasis, update: ConstitutiveUpdate, conduction: bool = True):
+    def __init__(self, bb: BodyBasis, update: ConstitutiveUpdate, conduction: bool = True,
+                 volumetric: str = "nodal_patch"):
         if bb.test_grads is not bb.sf.grads and not np.array_equal(bb.test_grads, bb.sf.grads):
             raise ValueError("the coupled solver needs one gradient on both sides: use gradient_correction = "
                              "\"symmetric\" or false (the test-side correction has no potential)")
@@ -93,9 +101,19 @@ class CoupledBody:
         self.dim = d = sf.dim
         self.n_nodes = n = sf.n_nodes
         self.dofmap = DofMap(n, (("u", d), ("T", 1)))
-        self.pattern = SparsityPattern(sf, self.dofmap)
         self.rows = sf.row_of_entry()  # (nnz,) point of each CSR entry
         self.weight = bb.disc.points.weight  # (m,) m^3 (whole ring in axisymmetry)
+        if volumetric not in VOLUMETRIC_FORMS:
+            raise ValueError(f"volumetric = {volumetric!r}: use one of {', '.join(VOLUMETRIC_FORMS)}")
+        self.volumetric = volumetric
+        self.averaging: VolumeAveraging | None = None
+        extra = None
+        if volumetric == "nodal_patch":
+            patches = NodalPatches(bb.disc.points.x, self.weight, bb.disc.nodes, sf.offsets, sf.indices)
+            self.averaging = VolumeAveraging(patches, sf.grads, bb.hoop, sf.values, self.rows, self.weight,
+                                             update.material.pack())
+            extra = (patches.offsets, patches.nodes)
+        self.pattern = SparsityPattern(sf, self.dofmap, extra=extra)
         self.reference = bb.disc.nodes  # (n, d) reference positions X, m
         self.u_dofs = self.dofmap.dofs("u")  # (n, d)
         self.T_dofs = self.dofmap.dofs("T", 0)  # (n,)
@@ -142,6 +160,23 @@ class CoupledBody:
         gT = np.zeros((sf.n_points, 3))
         gT[:, : self.dim] = sf.gradient(T)
         return F, Tp, gT
+
+    def stored_elastic_energy(self, F: np.ndarray, Fp: np.ndarray) -> np.ndarray:
+        """Stored elastic energy density ``mu |dev e|^2 + kappa/2 theta^2`` (m,) J/m^3, ``e = 1/2 log(Fe^T Fe)``,
+        with ``theta = log Jbar`` of the point's patch when the volume change is patch-averaged
+        (the energy the potential holds; at the reference moduli, without the thermal strain).
+
+        F, Fp : (m, 3, 3) deformation and plastic deformation gradients.
+        """
+        mat = self.update.material
+        Fe = F @ np.linalg.inv(Fp)
+        lam = np.linalg.eigvalsh(np.einsum("mki,mkj->mij", Fe, Fe))
+        eps = 0.5 * np.log(np.maximum(lam, 1e-300))
+        tr = eps.sum(axis=1)
+        dev = eps - tr[:, None] / 3.0
+        if self.averaging is not None:
+            tr = self.averaging.patches.project(np.log(np.linalg.det(F)))
+        return mat.shear_modulus_Pa * (dev**2).sum(axis=1) + 0.5 * mat.bulk_modulus_Pa * tr**2
 
     def mass_matrix(self, density: float, lumped: bool = False) -> sp.csr_matrix:
         """Mass matrix on the coupled dofs (N, N), kg: ``sum_p w_p rho0 N_a N_b`` on each u component.
@@ -200,6 +235,9 @@ class CoupledBody:
             raise ConstitutiveError(f"constitutive update failed at {bad.size} material point(s), first at X = "
                                     f"({', '.join(f'{v:.4g}' for v in x)}) m (T = {Tp[bad[0]]:.4g} K, "
                                     f"det F = {np.linalg.det(F[bad[0]]):.3g})")
+        patch = None
+        if self.averaging is not None:
+            patch = self.averaging.apply(res, F, Tp, self.thermal_blocks)
         dWdT = res.dWdT.copy()  # (m,) J/(m^3 K)
         value = res.value.copy()  # (m,) J/m^3
         T_n = store["T_prev"]
@@ -220,14 +258,20 @@ class CoupledBody:
         force_scale = float(np.max(np.abs(res.P).max(axis=(1, 2)) * self._force_size, initial=0.0))
         heat_scale = float(max(np.max(np.abs(capacity_part), initial=0.0), np.max(np.abs(conduction_part),
                                                                                    initial=0.0)))
-        terms = BodyTerms(float(np.dot(w, value)), residual, force_scale, heat_scale, None, F, Tp, gT, res)
+        terms = BodyTerms(float(np.dot(w, value)), residual, force_scale, heat_scale, None, F, Tp, gT, res, patch)
         if tangent:
             terms.data = self.tangent_data(terms)
         return terms
 
     def tangent_data(self, terms: BodyTerms) -> np.ndarray:
         """Tangent data (nnz,) in the coupled pattern of evaluated terms (the exact Hessian)."""
-        return self._tangent_data(terms.update, self.weight)
+        if terms.patch is None:
+            return self._tangent_data(terms.update, self.weight)
+        self.averaging.apply_tangent(terms.update, terms.patch)
+        data = self._tangent_data(terms.update, self.weight)
+        data += self.averaging.patch_data(self.pattern, terms.patch, self.dofmap.offset("u"),
+                                          self.dofmap.offset("T"))
+        return data
 
     def _tangent_data(self, res: UpdateResult, w: np.ndarray) -> np.ndarray:
         bb, sf, d, pat = self.bb, self.bb.sf, self.dim, self.pattern

@@ -18,7 +18,13 @@ from lmesim.basis.body import BodyBasis
 from lmesim.core.timefunctions import evaluate
 from lmesim.physics.conditions import NodalValue, Traction
 from lmesim.physics.conduction import boundary_load
-from lmesim.physics.elasticity import stiffness_matrix
+from lmesim.physics.elasticity import stiffness_matrix, stress
+from lmesim.physics.volumetric import (
+    VOLUMETRIC_FORMS,
+    NodalPatches,
+    divergence_operator,
+    patch_volumetric_stiffness,
+)
 from lmesim.solvers.constraints import Constraints, TiedGroup
 from lmesim.solvers.linear import AMG_TOL, make_solver
 from lmesim.solvers.system import ConstrainedSystem
@@ -80,6 +86,9 @@ class ElasticProblem:
     linear_solver : "auto" | "direct" | "amg" (:func:`~lmesim.solvers.linear.make_solver`;
         AMG gets the rigid motions as its near-null space)
     amg_tol : relative residual of the AMG iteration
+    volumetric : ``"nodal_patch"`` (default): the volumetric energy at the dilatation averaged over
+        nodal patches of points (:mod:`lmesim.physics.volumetric`, free of locking near Poisson's
+        ratio 1/2); ``"pointwise"``: at each point (locks when nearly incompressible)
     """
 
     bb: BodyBasis
@@ -90,9 +99,12 @@ class ElasticProblem:
     platens: Sequence[RigidPlaten] = ()
     linear_solver: str = "auto"
     amg_tol: float = AMG_TOL
+    volumetric: str = "nodal_patch"
     _cache: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
+        if self.volumetric not in VOLUMETRIC_FORMS:
+            raise ValueError(f"volumetric = {self.volumetric!r}: use one of {', '.join(VOLUMETRIC_FORMS)}")
         n, d = self.bb.disc.n_nodes, self.bb.disc.dim
         self.fixed = np.zeros((n, d), dtype=bool)
         for bc in self.displacements:
@@ -127,8 +139,43 @@ class ElasticProblem:
         """Stiffness K (N/m), (n d, n d), dofs node-major."""
         if "k" not in self._cache:
             pattern = SparsityPattern(self.bb.sf, self.bb.disc.dim)
-            self._cache["k"] = stiffness_matrix(self.bb, pattern, self.young, self.poisson)
+            k = stiffness_matrix(self.bb, pattern, self.young, self.poisson)
+            if self.patches is not None:
+                sf, bb = self.bb.sf, self.bb
+                trial = divergence_operator(sf.grads, bb.hoop, sf.offsets, sf.indices, sf.n_nodes)
+                test = trial if bb.test_grads is sf.grads else divergence_operator(
+                    bb.test_grads, bb.hoop, sf.offsets, sf.indices, sf.n_nodes)
+                k = (k + patch_volumetric_stiffness(self.patches, test, trial, self._bulk())).tocsr()
+            self._cache["k"] = k
         return self._cache["k"]
+
+    def _bulk(self) -> np.ndarray:
+        """(m,) bulk modulus at the points, Pa."""
+        m = self.bb.sf.n_points
+        young = np.broadcast_to(np.asarray(self.young, dtype=float), (m,))
+        poisson = np.broadcast_to(np.asarray(self.poisson, dtype=float), (m,))
+        return young / (3.0 * (1.0 - 2.0 * poisson))
+
+    @property
+    def patches(self) -> NodalPatches | None:
+        """The nodal patches of the volume average (None with ``volumetric = "pointwise"``)."""
+        if self.volumetric == "pointwise":
+            return None
+        if "patches" not in self._cache:
+            disc, sf = self.bb.disc, self.bb.sf
+            self._cache["patches"] = NodalPatches(disc.points.x, disc.points.weight, disc.nodes, sf.offsets,
+                                                  sf.indices)
+        return self._cache["patches"]
+
+    def stress(self, grad_u: np.ndarray) -> np.ndarray:
+        """Cauchy stress (m, 3, 3), Pa, of a displacement gradient (m, 3, 3): pointwise deviatoric part,
+        the patch-projected dilatation in the pressure (``kappa (thetabar - theta) I`` added)."""
+        sig = stress(grad_u, self.young, self.poisson)
+        if self.patches is not None:
+            theta = np.trace(grad_u, axis1=1, axis2=2)
+            bar = self.patches.project(theta)
+            sig = sig + (self._bulk() * (bar - theta))[:, None, None] * np.eye(3)
+        return sig
 
     def fixed_values(self, t: float) -> np.ndarray:
         """Prescribed displacement values on the fixed dofs at time t, m."""
