@@ -27,6 +27,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from lmesim.app.examples import examples_dir  # noqa: E402
+from lmesim.app.report import splice_section  # noqa: E402
 from lmesim.app.runner import run_case  # noqa: E402
 
 log = logging.getLogger(__name__)
@@ -162,14 +163,7 @@ def main(argv: list[str] | None = None) -> int:
     figdir = report.parent / "figures"
     figdir.mkdir(parents=True, exist_ok=True)
     section = contact_section(Path(args.out), figdir)
-    text = report.read_text() if report.exists() else ""
-    if HEADING in text:
-        start = text.index(HEADING)
-        nxt = text.find("\n## ", start + len(HEADING))
-        text = text[:start] + section + (text[nxt + 1:] if nxt >= 0 else "")
-    else:
-        text = text.rstrip("\n") + "\n\n" + section
-    report.write_text(text)
+    splice_section(report, HEADING, section)
     log.info("wrote %s", report)
     return 0
 

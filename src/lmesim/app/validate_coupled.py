@@ -40,6 +40,10 @@ TABLE_42_LABELS = {"final_length_mm": "final length, mm", "mushroom_radius_mm": 
 LOCKING_GAMMAS = (0.5, 1.0, 1.8)
 LOCKING_SETS = (("5 x 50, 1 point", [5, 50], 1), ("10 x 100, 1 point", [10, 100], 1),
                 ("5 x 50, 4 points", [5, 50], 4), ("10 x 100, 4 points", [10, 100], 4))
+#: The volumetric forms of the study: the default on every set, the thesis's pointwise form on the
+#: coarse sets (where it locks most; the refined pointwise runs take 4-8 minutes each)
+LOCKING_FORMS = (("nodal_patch", ("5 x 50, 1 point", "10 x 100, 1 point", "5 x 50, 4 points", "10 x 100, 4 points")),
+                 ("pointwise", ("5 x 50, 1 point", "5 x 50, 4 points")))
 
 #: The run plots the report shows (copied into docs/figures as <example>_<plot>).
 REPORT_PLOTS = {"taylor_bar": ("plastic_strain.png",), "taylor_bar_thermal": ("temperature.png",),
@@ -112,20 +116,23 @@ def _last_row(run_dir: Path) -> dict[str, float]:
 def locking_study(out: Path, figdir: Path) -> tuple[list[str], dict[tuple[float, str], dict[str, Any]]]:
     """Run the 12 Taylor bars of the study; return the table rows and the results by (gamma, set)."""
     results: dict[tuple[float, str], dict[str, Any]] = {}
-    for gamma in LOCKING_GAMMAS:
-        for label, divisions, points in LOCKING_SETS:
-            tag = f"gamma{gamma}_{divisions[0]}x{divisions[1]}_{points}pt"
-            run_dir = out / "locking" / tag
-            summary = _run("taylor_bar", run_dir, {"basis": {"gamma": gamma},
-                                                   "geometry": {"divisions": divisions,
-                                                                "points_per_simplex": points}})
-            entry: dict[str, Any] = {"summary": summary, "dir": run_dir}
-            try:
-                entry["points"] = final_points(run_dir)
-                entry["checkerboard"] = checkerboard_index(entry["points"])
-            except (FileNotFoundError, KeyError) as exc:
-                log.warning("%s: %s", tag, exc)
-            results[(gamma, label)] = entry
+    for volumetric, labels in LOCKING_FORMS:
+        for gamma in LOCKING_GAMMAS:
+            for label, divisions, points in LOCKING_SETS:
+                if label not in labels:
+                    continue
+                tag = f"{volumetric}_gamma{gamma}_{divisions[0]}x{divisions[1]}_{points}pt"
+                run_dir = out / "locking" / tag
+                summary = _run("taylor_bar", run_dir, {"basis": {"gamma": gamma, "volumetric": volumetric},
+                                                       "geometry": {"divisions": divisions,
+                                                                    "points_per_simplex": points}})
+                entry: dict[str, Any] = {"summary": summary, "dir": run_dir, "volumetric": volumetric}
+                try:
+                    entry["points"] = final_points(run_dir)
+                    entry["checkerboard"] = checkerboard_index(entry["points"])
+                except (FileNotFoundError, KeyError) as exc:
+                    log.warning("%s: %s", tag, exc)
+                results[(gamma, label if volumetric == "nodal_patch" else f"{label}, pointwise")] = entry
     rows = ["| gamma | node set, points per triangle | final length, mm | mushroom radius, mm | max eq. plastic "
             "strain | max von Mises, MPa | checkerboard index | energy residual | steps | wall s |",
             "|---|---|---|---|---|---|---|---|---|---|"]
@@ -296,3 +303,26 @@ coupled. Values at 50 s:
 ![necking, temperature](figures/convection_necking_temperature.png)
 ![necking coarse, temperature](figures/convection_necking_coarse_temperature.png)
 """
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Rerun the coupled-solver section alone and splice it into the report."""
+    import argparse
+
+    from lmesim.app.report import splice_section
+
+    parser = argparse.ArgumentParser(description="the coupled-solver section of docs/validation.md")
+    parser.add_argument("--out", default="runs/validate")
+    parser.add_argument("--report", default="docs/validation.md")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    report = Path(args.report)
+    figdir = report.parent / "figures"
+    figdir.mkdir(parents=True, exist_ok=True)
+    splice_section(report, "## Coupled solver: Taylor bar", coupled_section(Path(args.out), figdir))
+    log.info("wrote %s", report)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
