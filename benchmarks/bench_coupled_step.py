@@ -88,14 +88,26 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=4)
     parser.add_argument("--volumetric", default="nodal_patch", choices=("nodal_patch", "pointwise"))
     parser.add_argument("--points", type=int, default=1, help="material points per triangle")
+    parser.add_argument("--case", default=None,
+                        help="a thermomechanical case file to step instead (e.g. examples/taylor_bar.toml): "
+                             "its first --steps steps, with --volumetric (and --points if given explicitly)")
     args = parser.parse_args()
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "case.toml"
-        path.write_text(CASE.format(nr=args.divisions[0], nz=args.divisions[1], end=0.1 * args.steps,
-                                   volumetric=args.volumetric, points=args.points))
-        t0 = time.perf_counter()
-        analysis = prepare(load_case(path))
-        t_prepare = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    if args.case is not None:
+        case = load_case(args.case)
+        t = case["time"]
+        overrides = {"basis": {"volumetric": args.volumetric},
+                     "time": {"end_s": args.steps * t["dt_s"], "dt_max_s": t["dt_s"]}}
+        if "--points" in __import__("sys").argv:
+            overrides["geometry"] = {"points_per_simplex": args.points}
+        analysis = prepare(load_case(args.case, overrides))
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "case.toml"
+            path.write_text(CASE.format(nr=args.divisions[0], nz=args.divisions[1], end=0.1 * args.steps,
+                                       volumetric=args.volumetric, points=args.points))
+            analysis = prepare(load_case(path))
+    t_prepare = time.perf_counter() - t0
     spent: dict[str, float] = defaultdict(float)
     calls: dict[str, int] = defaultdict(int)
 

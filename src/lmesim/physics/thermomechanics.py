@@ -110,7 +110,7 @@ class CoupledBody:
         extra = None
         if volumetric == "nodal_patch":
             patches = NodalPatches(bb.disc.points.x, self.weight, bb.disc.nodes, sf.offsets, sf.indices)
-            self.averaging = VolumeAveraging(patches, sf.grads, bb.hoop, sf.values, self.rows, self.weight,
+            self.averaging = VolumeAveraging(patches, sf.grads, bb.hoop, sf.values, sf.offsets, self.weight,
                                              update.material.pack())
             extra = (patches.offsets, patches.nodes)
         self.pattern = SparsityPattern(sf, self.dofmap, extra=extra)

@@ -39,23 +39,10 @@ from scipy.spatial import cKDTree
 
 from lmesim.assembly.graph import node_adjacency
 from lmesim.assembly.patch_scatter import scatter_patch_blocks
-from lmesim.core.jit import njit, prange
-from lmesim.materials.update import volumetric_energy
+from lmesim.physics.volumetric_kernels import patch_entry_terms, patch_point_tangent, patch_point_terms
 
 #: the choices of ``volumetric``: one volume change per nodal patch, or per point (locks)
 VOLUMETRIC_FORMS = ("nodal_patch", "pointwise")
-
-
-@njit(cache=True, parallel=True)
-def volumetric_many(theta, T, elastic):  # pragma: no cover - compiled
-    """(6, m) rows U, U_theta, U_thetatheta, U_T, U_thetaT, U_TT of the volumetric law at (theta, T) (m,)."""
-    m = theta.shape[0]
-    out = np.empty((6, m))
-    for p in prange(m):
-        r = volumetric_energy(theta[p], T[p], elastic)
-        for k in range(6):
-            out[k, p] = r[k]
-    return out
 
 
 #: distance between patch seeds in node spacings: 2.5 keeps every third node of a regular grid in
@@ -200,17 +187,17 @@ class VolumeAveraging:
     ----------
     patches : the patches
     grads : (nnz, d) shape-function gradients of the entries; hoop : (nnz,) ``N_a / R`` or zeros
-    values : (nnz,) shape-function values; rows : (nnz,) point of each entry; weights : (m,) m^3
+    values : (nnz,) shape-function values; offsets : (m+1,) the points' entry offsets; weights : (m,) m^3
     elastic : the packed elastic vector of the material (``Material.pack``)
     """
 
     def __init__(self, patches: NodalPatches, grads: np.ndarray, hoop: np.ndarray, values: np.ndarray,
-                 rows: np.ndarray, weights: np.ndarray, elastic: np.ndarray):
+                 offsets: np.ndarray, weights: np.ndarray, elastic: np.ndarray):
         self.patches = patches
-        self.grads = grads
-        self.hoop = hoop
-        self.values = values
-        self.rows = rows
+        self.grads = np.ascontiguousarray(grads, dtype=float)
+        self.hoop = np.ascontiguousarray(hoop, dtype=float)
+        self.values = np.ascontiguousarray(values, dtype=float)
+        self.offsets = np.ascontiguousarray(offsets, dtype=np.int64)
         self.weights = weights
         self.elastic = np.ascontiguousarray(elastic, dtype=float)
         self.dim = grads.shape[1]
@@ -223,51 +210,20 @@ class VolumeAveraging:
         residual and the committed state need); :meth:`apply_tangent` does ``A``, ``dPdT`` and
         ``d2WdT2`` when a tangent is asked for. F : (m, 3, 3); T : (m,) K.
         """
-        pa, w = self.patches, self.weights
-        theta = np.log(np.linalg.det(F))  # (m,)
-        theta_bar = pa.project(theta)
+        pa = self.patches
         T = np.ascontiguousarray(T, dtype=float)
-        U0 = volumetric_many(np.ascontiguousarray(theta), T, self.elastic)
-        U1 = volumetric_many(np.ascontiguousarray(theta_bar), T, self.elastic)
-        res.value += U1[0] - U0[0]
-        res.free_energy += U1[0] - U0[0]
-        res.dWdT += U1[3] - U0[3]
-        res.rho_eta -= U1[3] - U0[3]
-        g = pa.coefficients(U1[1])  # (P, r), Pa
-        pressure = np.einsum("mk,mk->m", pa.phi, g[pa.patch])
-        FiT = np.transpose(np.linalg.inv(F), (0, 2, 1))
-        res.P += (pressure - U0[1])[:, None, None] * FiT
-        H = np.zeros((pa.n_patches, pa.rank, pa.rank))
-        np.add.at(H, pa.patch, (w * U1[2])[:, None, None] * pa.psi[:, :, None] * pa.psi[:, None, :])
-        d, rows, r = self.dim, self.rows, pa.rank
-        E = pa.nodes.size
-        bvec = np.empty((E, r, d))
-        for i in range(d):
-            contrib = np.einsum("ek,ek->e", FiT[rows, i, :d], self.grads)
-            if i == 0 and self.axisymmetric:
-                contrib = contrib + FiT[rows, 2, 2] * self.hoop
-            contrib = contrib * w[rows]
-            for k in range(r):
-                bvec[:, k, i] = np.bincount(pa.slot, contrib * pa.phi[rows, k], minlength=E)
-        tvec = None
-        if thermal:
-            coef = w * U1[4]  # (m,)
-            tvec = np.stack([np.bincount(pa.slot, (coef * pa.psi[:, k])[rows] * self.values, minlength=E)
-                             for k in range(r)], axis=1)
-        return PatchTerms(bvec, tvec, H, pressure, FiT, U0, U1)
+        FiT, U0, U1, pressure, H = patch_point_terms(
+            np.ascontiguousarray(F), T, self.elastic, pa.phi, pa.psi, pa.patch, self.weights, pa.n_patches,
+            res.value, res.free_energy, res.dWdT, res.rho_eta, res.P)
+        bvec, tvec = patch_entry_terms(FiT, self.weights, pa.phi, pa.psi, U1, self.offsets, self.grads, self.hoop,
+                                       self.values, pa.slot, pa.nodes.size, self.dim, thermal, self.axisymmetric)
+        return PatchTerms(bvec, tvec if thermal else None, H, pressure, FiT, U0, U1)
 
     def apply_tangent(self, res, terms: PatchTerms) -> None:
         """The point parts of the Hessian in ``res`` (``A``, ``dPdT``, ``d2WdT2``), once per evaluation."""
         if terms.tangent_applied:
             return
-        FiT, U0 = terms.FiT, terms.U0
-        outer = np.einsum("mij,mkl->mijkl", FiT, FiT)
-        # d(F^-T)_iJ / dF_kL = -F^-1_Jk F^-1_Li = -FiT_kJ FiT_iL
-        dinv = -np.einsum("mkj,mil->mijkl", FiT, FiT)
-        res.A -= U0[2][:, None, None, None, None] * outer
-        res.A += (terms.pressure - U0[1])[:, None, None, None, None] * dinv
-        res.dPdT -= U0[4][:, None, None] * FiT
-        res.d2WdT2 += terms.U1[5] - U0[5]
+        patch_point_tangent(terms.FiT, terms.U0, terms.U1, terms.pressure, res.A, res.dPdT, res.d2WdT2)
         terms.tangent_applied = True
 
     def patch_data(self, pattern, terms: PatchTerms, u_off: int, T_off: int) -> np.ndarray:
