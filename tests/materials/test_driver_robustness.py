@@ -214,6 +214,7 @@ def test_the_sweep_covers_every_shipped_material_point_example():
     assert check_analysis(SHEAR, {"time": REDUCED[SHEAR]}).case["time"]["dt_s"] == 2e-5
 
 
+@pytest.mark.slow  # 234 runs: 37 s on the 2-core development machine (load 2.5)
 @pytest.mark.parametrize("example, constant, factor", _sweep())
 def test_material_point_examples_complete_with_each_constant_moved_5_percent(example, constant, factor):
     path = dict(_material_point_examples())[example]
