@@ -8,10 +8,9 @@
 
 The coupled thermal equation carries the lagged entropy production of conduction,
 ``dt k grad T_n . grad T_n / T_n``, which must use the same ``k(T_n)`` as the conduction term
-(materials/conduction.py); ``CoupledBody.conduction_entropy_heat`` (physics/thermomechanics.py,
-not this change's file) multiplies by the material's number ``k(T_r)`` instead, which puts the
-slab's steady state 10 K off. Until it calls :func:`lmesim.materials.conduction.entropy_heat`
-(requested), the slab test supplies that call.
+(materials/conduction.py): ``CoupledBody.conduction_entropy_heat`` calls
+:func:`lmesim.materials.conduction.entropy_heat`; with the material's number ``k(T_r)`` in its
+place the slab's steady state was 10 K off.
 """
 
 from __future__ import annotations
@@ -26,7 +25,6 @@ from lmesim.io.case import load_case
 from lmesim.materials import MaterialError, preset
 from lmesim.materials.conduction import conduction_terms, conductivity_at, entropy_heat
 from lmesim.materials.tables import Tabulated, TemperatureTable
-from lmesim.physics.thermomechanics import CoupledBody
 
 K_TABLE = {"temperatures_K": [250.0, 750.0], "values": [30.0, 60.0]}  # k = 15 + 0.06 T, W/(m K)
 A, B = 15.0, 0.06
@@ -129,16 +127,6 @@ def kirchhoff(x: np.ndarray) -> np.ndarray:
     return (-A + np.sqrt(A * A + 2.0 * B * P)) / B
 
 
-def _entropy_heat_with_the_table(self, store, z_n, dt):
-    """CoupledBody.conduction_entropy_heat with k(T_n) (the requested form)."""
-    if not self.conduction:
-        return None
-    _, T_n = self.split(z_n)
-    g = np.zeros((self.bb.sf.n_points, 3))
-    g[:, : self.dim] = self.bb.sf.gradient(T_n)
-    return entropy_heat(g, store["F_prev"], store["T_prev"], self.update.material.conductivity_W_mK, dt)
-
-
 def _slab_error(tmp_path, n: int) -> float:
     path = tmp_path / f"slab_{n}.toml"
     path.write_text(CASE.format(n=n))
@@ -150,10 +138,9 @@ def _slab_error(tmp_path, n: int) -> float:
     return float(np.abs(T - kirchhoff(a.disc.points.x[:, 0])).max())
 
 
-def test_steady_slab_with_k_linear_in_T_follows_the_kirchhoff_transform(tmp_path, monkeypatch):
+def test_steady_slab_with_k_linear_in_T_follows_the_kirchhoff_transform(tmp_path):
     """Material-point temperatures vs the closed form: 0.48 K at 10 intervals, 0.068 K at 20 (1.7e-4 of the
     400 K span; order 2.8), where the profile bends 26.7 K away from the straight line of a constant k."""
-    monkeypatch.setattr(CoupledBody, "conduction_entropy_heat", _entropy_heat_with_the_table)
     x = np.linspace(0.0, L, 201)
     assert np.abs(kirchhoff(x) - (T1 + (T2 - T1) * x / L)).max() > 25.0
     coarse, fine = _slab_error(tmp_path, 10), _slab_error(tmp_path, 20)

@@ -40,7 +40,7 @@ from lmesim.assembly.dofs import DofMap
 from lmesim.assembly.pattern import SparsityPattern
 from lmesim.basis.body import BodyBasis
 from lmesim.core.fields import FieldStore
-from lmesim.materials.conduction import pulled_back_conductivity
+from lmesim.materials.conduction import entropy_heat
 from lmesim.materials.state import ConstitutiveError, ConstitutiveUpdate, UpdateResult
 from lmesim.physics.kinematics import deformation_gradient, internal_force
 from lmesim.physics.terms import StepContext, Term, TermState, TermValue
@@ -209,8 +209,7 @@ class CoupledBody:
         _, T_n = self.split(z_n)
         g = np.zeros((self.bb.sf.n_points, 3))
         g[:, : self.dim] = self.bb.sf.gradient(T_n)
-        K = pulled_back_conductivity(store["F_prev"]) * self.update.material.conductivity_W_mK
-        return dt * np.einsum("mi,mij,mj->m", g, K, g) / store["T_prev"]
+        return entropy_heat(g, store["F_prev"], store["T_prev"], self.update.material.conductivity_W_mK, dt)
 
     def evaluate(self, store: FieldStore, z: np.ndarray, dt: float, heat: np.ndarray | None = None,
                  tangent: bool = True) -> BodyTerms:
