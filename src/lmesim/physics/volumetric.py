@@ -39,6 +39,7 @@ from scipy.spatial import cKDTree
 
 from lmesim.assembly.graph import node_adjacency
 from lmesim.assembly.patch_scatter import scatter_patch_blocks
+from lmesim.materials.update import MU
 from lmesim.physics.volumetric_kernels import patch_entry_terms, patch_point_tangent, patch_point_terms
 
 #: the choices of ``volumetric``: one volume change per nodal patch, or per point (locks)
@@ -52,6 +53,14 @@ VOLUMETRIC_FORMS = ("nodal_patch", "pointwise")
 #: but lose the second-order convergence of a compressible cantilever (rate 1.68, 5x the error);
 #: linear on 4-node patches locks (the thick cylinder at 3 points per triangle misses by 3 %)
 SEED_SPACING = 2.5
+
+
+#: stiffness of the points' own volume change about the patch projection, in shear moduli: the
+#: deviatoric energy of plastic flow ignores the volume, so without it a point's J is free within its
+#: patch (in the neck of the necking test the Cauchy von Mises stress tau/J reached 9 GPa; 4.9 GPa at
+#: 0.02 mu, 1.4 GPa at 0.1 mu); 0.1 mu is far below what locks (the bulk modulus is 2.2 mu at Poisson's
+#: ratio 0.3, 1.7e4 mu at 0.4999): docs/locking.md
+STABILISATION = 0.1
 
 
 def patch_seeds(nodes: np.ndarray, spacing: float) -> np.ndarray:
@@ -124,7 +133,8 @@ class NodalPatches:
         M = np.zeros((P, r, r))
         np.add.at(M, self.patch, weights[:, None, None] * phi[:, :, None] * phi[:, None, :])
         # a patch whose points cannot carry a linear field (collinear, too few) keeps what they can
-        self.psi = np.einsum("mkl,ml->mk", np.linalg.pinv(M, rcond=1e-8, hermitian=True)[self.patch], phi)
+        self.M_inv = np.ascontiguousarray(np.linalg.pinv(M, rcond=1e-8, hermitian=True))  # (P, r, r), 1/m^3
+        self.psi = np.einsum("mkl,ml->mk", self.M_inv[self.patch], phi)
         self.phi = phi
         rows = np.repeat(np.arange(m), np.diff(offsets))
         key = self.patch[rows] * n + np.asarray(indices, dtype=np.int64)  # (nnz,) sorted by patch, then node
@@ -161,7 +171,8 @@ class PatchTerms:
     bvec : (E, r, d) ``sum_q w_q phi_k dtheta_q/du`` per patch entry, m^2; tvec : (E, r) u-T coefficients;
     H : (P, r, r) the patch curvature ``sum_q w_q U_thetatheta psi psi^T``; pressure : (m,) the
     projected pressure ``phi_q . g_c`` at the points (Kirchhoff, Pa); FiT : (m, 3, 3) ``F^-T``;
-    U0 : (6, m) the pointwise law (removed); U1 : (6, m) the law at the projected ``thetabar``.
+    U0 : (6, m) the pointwise law (removed); U1 : (6, m) the law at the projected ``thetabar``;
+    delta : (m,) ``theta - thetabar``, what the stabilisation holds.
     """
 
     bvec: np.ndarray
@@ -171,6 +182,7 @@ class PatchTerms:
     FiT: np.ndarray
     U0: np.ndarray
     U1: np.ndarray
+    delta: np.ndarray
     tangent_applied: bool = False
 
 
@@ -202,6 +214,8 @@ class VolumeAveraging:
         self.elastic = np.ascontiguousarray(elastic, dtype=float)
         self.dim = grads.shape[1]
         self.axisymmetric = bool(np.any(hoop))
+        #: modulus of the stabilisation ``kappa_s / 2 (theta - thetabar)^2``, Pa
+        self.stabilisation = STABILISATION * float(self.elastic[MU])
 
     def apply(self, res, F: np.ndarray, T: np.ndarray, thermal: bool) -> PatchTerms:
         """Replace the pointwise volumetric energy in ``res`` (an UpdateResult) by the patch one.
@@ -212,18 +226,19 @@ class VolumeAveraging:
         """
         pa = self.patches
         T = np.ascontiguousarray(T, dtype=float)
-        FiT, U0, U1, pressure, H = patch_point_terms(
-            np.ascontiguousarray(F), T, self.elastic, pa.phi, pa.psi, pa.patch, self.weights, pa.n_patches,
-            res.value, res.free_energy, res.dWdT, res.rho_eta, res.P)
+        FiT, U0, U1, pressure, H, delta = patch_point_terms(
+            np.ascontiguousarray(F), T, self.elastic, pa.phi, pa.psi, pa.M_inv, pa.patch, self.weights,
+            self.stabilisation, res.value, res.free_energy, res.dWdT, res.rho_eta, res.P)
         bvec, tvec = patch_entry_terms(FiT, self.weights, pa.phi, pa.psi, U1, self.offsets, self.grads, self.hoop,
                                        self.values, pa.slot, pa.nodes.size, self.dim, thermal, self.axisymmetric)
-        return PatchTerms(bvec, tvec if thermal else None, H, pressure, FiT, U0, U1)
+        return PatchTerms(bvec, tvec if thermal else None, H, pressure, FiT, U0, U1, delta)
 
     def apply_tangent(self, res, terms: PatchTerms) -> None:
         """The point parts of the Hessian in ``res`` (``A``, ``dPdT``, ``d2WdT2``), once per evaluation."""
         if terms.tangent_applied:
             return
-        patch_point_tangent(terms.FiT, terms.U0, terms.U1, terms.pressure, res.A, res.dPdT, res.d2WdT2)
+        patch_point_tangent(terms.FiT, terms.U0, terms.U1, terms.pressure, terms.delta, self.stabilisation, res.A,
+                            res.dPdT, res.d2WdT2)
         terms.tangent_applied = True
 
     def patch_data(self, pattern, terms: PatchTerms, u_off: int, T_off: int) -> np.ndarray:
@@ -255,23 +270,26 @@ def divergence_operator(grads: np.ndarray, hoop: np.ndarray, offsets: np.ndarray
 
 
 def patch_volumetric_stiffness(patches: NodalPatches, test_div: sp.csr_matrix, trial_div: sp.csr_matrix,
-                               bulk: np.ndarray) -> sp.csr_matrix:
+                               bulk: np.ndarray, stabilisation: float = 0.0) -> sp.csr_matrix:
     """What the patch projection changes in a small-strain stiffness (n d, n d), N/m.
 
     The volumetric energy ``sum_p w_p kappa_p theta_p^2 / 2`` becomes ``sum_p w_p kappa_p
     thetabar_p^2 / 2`` with ``thetabar`` the patch projection of ``theta = tr eps``:
     ``K += -B^T W kappa B + sum_c B_c^T H_c B_c``, ``B`` the divergence operator, ``B_c`` its
     patch moments ``sum_q w_q phi_k B_q`` and ``H_c = sum_q w_q kappa_q psi_q psi_q^T`` (test side
-    on the left). bulk : (m,) bulk modulus at the points, Pa.
+    on the left). bulk : (m,) bulk modulus at the points, Pa. ``stabilisation`` (Pa) adds the energy
+    ``kappa_s / 2 sum_q w_q (theta_q - thetabar_q)^2`` of the finite-strain form:
+    ``kappa_s (B^T W B - sum_c B_c^T M_c^+ B_c)``.
     """
     pa = patches
     w = pa.weights
     m = w.size
-    point = test_div.T @ sp.diags(w * bulk) @ trial_div
+    point = test_div.T @ sp.diags(w * (bulk - stabilisation)) @ trial_div
     moments = [sp.csr_matrix((w * pa.phi[:, k], (pa.patch, np.arange(m))), shape=(pa.n_patches, m))
                for k in range(pa.rank)]
     H = np.zeros((pa.n_patches, pa.rank, pa.rank))
     np.add.at(H, pa.patch, (w * bulk)[:, None, None] * pa.psi[:, :, None] * pa.psi[:, None, :])
+    H -= stabilisation * pa.M_inv
     out = -point
     for k in range(pa.rank):
         for l in range(pa.rank):

@@ -39,18 +39,23 @@ def _det_inv_t(F, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True, parallel=True)
-def patch_point_terms(F, T, elastic, phi, psi, patch, weights, n_patches, value, free_energy, dWdT, rho_eta,
+def patch_point_terms(F, T, elastic, phi, psi, M_inv, patch, weights, kappa_s, value, free_energy, dWdT, rho_eta,
                       P):  # pragma: no cover - compiled
     """The patch projection at the points, applied in place to the constitutive result.
 
     F : (m, 3, 3); T : (m,) K; phi, psi : (m, r) the patch polynomials and their duals; patch : (m,);
-    weights : (m,) m^3. Adds ``U(thetabar) - U(theta)`` to ``value`` and ``free_energy``, its T-derivative
-    to ``dWdT`` (and minus it to ``rho_eta``), ``(pressure - U_theta(theta)) F^-T`` to ``P``.
+    M_inv : (P, r, r) the patches' inverse moment matrices; weights : (m,) m^3; kappa_s : the stabilisation
+    modulus, Pa. Adds ``U(thetabar) - U(theta) + kappa_s/2 delta^2`` (``delta = theta - thetabar``) to
+    ``value`` and ``free_energy``, the T-derivative of the first part to ``dWdT`` (and minus it to
+    ``rho_eta``), ``(pressure - U_theta(theta) + kappa_s delta) F^-T`` to ``P``. The projection is
+    W-orthogonal, so the gradient of the stabilisation in theta is pointwise, ``w kappa_s delta``, and its
+    Hessian ``kappa_s (W - W Pi)``: the patch part ``-kappa_s M_inv`` goes into H.
 
-    Returns (FiT (m, 3, 3), U0 (6, m), U1 (6, m), pressure (m,), H (P, r, r)).
+    Returns (FiT (m, 3, 3), U0 (6, m), U1 (6, m), pressure (m,), H (P, r, r), delta (m,)).
     """
     m = F.shape[0]
     r = phi.shape[1]
+    n_patches = M_inv.shape[0]
     FiT = np.empty((m, 3, 3))
     theta = np.empty(m)
     for q in prange(m):
@@ -61,6 +66,7 @@ def patch_point_terms(F, T, elastic, phi, psi, patch, weights, n_patches, value,
             coef[patch[q], k] += weights[q] * psi[q, k] * theta[q]
     U0 = np.empty((6, m))
     U1 = np.empty((6, m))
+    delta = np.empty(m)
     for q in prange(m):
         bar = 0.0
         for k in range(r):
@@ -70,8 +76,11 @@ def patch_point_terms(F, T, elastic, phi, psi, patch, weights, n_patches, value,
         for j in range(6):
             U0[j, q] = a[j]
             U1[j, q] = b[j]
-        value[q] += b[0] - a[0]
-        free_energy[q] += b[0] - a[0]
+        dq = theta[q] - bar
+        delta[q] = dq
+        stab = 0.5 * kappa_s * dq * dq
+        value[q] += b[0] - a[0] + stab
+        free_energy[q] += b[0] - a[0] + stab
         dWdT[q] += b[3] - a[3]
         rho_eta[q] -= b[3] - a[3]
     g = np.zeros((n_patches, r))
@@ -82,17 +91,21 @@ def patch_point_terms(F, T, elastic, phi, psi, patch, weights, n_patches, value,
             g[c, k] += weights[q] * U1[1, q] * psi[q, k]
             for l in range(r):
                 H[c, k, l] += weights[q] * U1[2, q] * psi[q, k] * psi[q, l]
+    for c in range(n_patches):
+        for k in range(r):
+            for l in range(r):
+                H[c, k, l] -= kappa_s * M_inv[c, k, l]
     pressure = np.empty(m)
     for q in prange(m):
         pr = 0.0
         for k in range(r):
             pr += phi[q, k] * g[patch[q], k]
         pressure[q] = pr
-        s = pr - U0[1, q]
+        s = pr - U0[1, q] + kappa_s * delta[q]
         for i in range(3):
             for j in range(3):
                 P[q, i, j] += s * FiT[q, i, j]
-    return FiT, U0, U1, pressure, H
+    return FiT, U0, U1, pressure, H, delta
 
 
 @njit(cache=True)
@@ -125,13 +138,13 @@ def patch_entry_terms(FiT, weights, phi, psi, U1, offsets, grads, hoop, values, 
 
 
 @njit(cache=True, parallel=True)
-def patch_point_tangent(FiT, U0, U1, pressure, A, dPdT, d2WdT2):  # pragma: no cover - compiled
-    """In place: ``A -= U0_thth F^-T (x) F^-T - (pressure - U0_th) d(F^-T)/dF``, ``dPdT -= U0_thT F^-T``,
-    ``d2WdT2 += U1_TT - U0_TT`` (with ``d(F^-T)_iJ/dF_kL = -FiT_kJ FiT_iL``)."""
+def patch_point_tangent(FiT, U0, U1, pressure, delta, kappa_s, A, dPdT, d2WdT2):  # pragma: no cover - compiled
+    """In place: ``A += (kappa_s - U0_thth) F^-T (x) F^-T + (pressure - U0_th + kappa_s delta) d(F^-T)/dF``,
+    ``dPdT -= U0_thT F^-T``, ``d2WdT2 += U1_TT - U0_TT`` (with ``d(F^-T)_iJ/dF_kL = -FiT_kJ FiT_iL``)."""
     m = FiT.shape[0]
     for q in prange(m):
-        a = U0[2, q]
-        b = pressure[q] - U0[1, q]
+        a = U0[2, q] - kappa_s
+        b = pressure[q] - U0[1, q] + kappa_s * delta[q]
         for i in range(3):
             for J in range(3):
                 fij = FiT[q, i, J]

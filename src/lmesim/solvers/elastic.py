@@ -20,6 +20,7 @@ from lmesim.physics.conditions import NodalValue, Traction
 from lmesim.physics.conduction import boundary_load
 from lmesim.physics.elasticity import stiffness_matrix, stress
 from lmesim.physics.volumetric import (
+    STABILISATION,
     VOLUMETRIC_FORMS,
     NodalPatches,
     divergence_operator,
@@ -145,7 +146,10 @@ class ElasticProblem:
                 trial = divergence_operator(sf.grads, bb.hoop, sf.offsets, sf.indices, sf.n_nodes)
                 test = trial if bb.test_grads is sf.grads else divergence_operator(
                     bb.test_grads, bb.hoop, sf.offsets, sf.indices, sf.n_nodes)
-                k = (k + patch_volumetric_stiffness(self.patches, test, trial, self._bulk())).tocsr()
+                shear = np.mean(np.broadcast_to(np.asarray(self.young, dtype=float) / (
+                    2.0 * (1.0 + np.asarray(self.poisson, dtype=float))), (sf.n_points,)))
+                k = (k + patch_volumetric_stiffness(self.patches, test, trial, self._bulk(),
+                                                    STABILISATION * float(shear))).tocsr()
             self._cache["k"] = k
         return self._cache["k"]
 
@@ -174,7 +178,9 @@ class ElasticProblem:
         if self.patches is not None:
             theta = np.trace(grad_u, axis1=1, axis2=2)
             bar = self.patches.project(theta)
-            sig = sig + (self._bulk() * (bar - theta))[:, None, None] * np.eye(3)
+            shear = np.asarray(self.young, dtype=float) / (2.0 * (1.0 + np.asarray(self.poisson, dtype=float)))
+            kappa_s = STABILISATION * float(np.mean(shear))
+            sig = sig + ((self._bulk() - kappa_s) * (bar - theta))[:, None, None] * np.eye(3)
         return sig
 
     def fixed_values(self, t: float) -> np.ndarray:
