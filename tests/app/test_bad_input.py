@@ -411,7 +411,9 @@ add("time_growth_below_one", sub("transient", "dt_s = 10.0", "dt_s = 10.0\ndt_in
 add("time_max_steps_bool", sub("transient", "dt_s = 10.0", "dt_s = 10.0\nmax_steps = true"), "max_steps")
 add("time_capacity_matrix_unknown", sub("transient", "dt_s = 10.0", 'dt_s = 10.0\ncapacity_matrix = "diagonal"'),
     "capacity_matrix")
-add("time_growth_in_point_case", sub("point", "dt_s = 1.0e-3", "dt_s = 1.0e-3\ngrowth = 1.1"), "growth")
+# the material-point driver's sub-steps grow by [time] growth (> 1) since issue 16
+add("time_growth_not_above_one_in_point_case", sub("point", "dt_s = 1.0e-3", "dt_s = 1.0e-3\ngrowth = 1.0"),
+    "growth")
 
 # -- [solver] (linear solver choice: thermal_steady, thermal_transient, elastic_static) -------------
 add("solver_linear_solver_unknown", STEADY + '\n[solver]\nlinear_solver = "mumps"\n', "linear_solver", "auto")
