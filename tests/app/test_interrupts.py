@@ -190,8 +190,10 @@ def test_failure_part_way_keeps_the_steps_computed(tmp_path, capsys):
     assert "Traceback" not in err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "failed" and summary["steps"] > 0
-    assert "constitutive update failed" in summary["message"] and "results kept: up to step" in summary[
-        "message"]
+    # a stress beyond the material: the driver's line search finds no admissible point (the update fails at
+    # every trial) down to its smallest sub-step, and says where
+    message = summary["message"]
+    assert "update fails" in message and "the smallest" in message and "results kept: up to step" in message
     rows = (out / "history.csv").read_text().splitlines()[1:]
     assert len(rows) == summary["steps"] + 1
     assert (out / "fields" / "points.pvd").is_file()

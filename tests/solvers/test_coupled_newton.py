@@ -37,6 +37,9 @@ divisions = [2, 4]
 perturbation = 0.2
 points_per_simplex = 1
 
+[basis]
+volumetric = "{volumetric}"
+
 [material]
 preset = "P265GH_table_4_3"
 
@@ -63,9 +66,9 @@ z_m = {{times_s = [0.0, 1.0, 5.0], values = [0.0, {first}, 0.002]}}
 BASIN, ROUND_OFF = 0.05, 1e-10
 
 
-def _case(tmp_path, end=2.0, iterations=40, time="", first=1e-4, name="pull.toml"):
+def _case(tmp_path, end=2.0, iterations=40, time="", first=1e-4, name="pull.toml", volumetric="nodal_patch"):
     path = tmp_path / name
-    path.write_text(PULL.format(end=end, iterations=iterations, time=time, first=first))
+    path.write_text(PULL.format(end=end, iterations=iterations, time=time, first=first, volumetric=volumetric))
     return path
 
 
@@ -79,8 +82,8 @@ def _orders(history) -> list[float]:
     return out
 
 
-def _steps(tmp_path, n_steps: int):
-    a = prepare(load_case(_case(tmp_path)))
+def _steps(tmp_path, n_steps: int, volumetric: str = "pointwise"):
+    a = prepare(load_case(_case(tmp_path, volumetric=volumetric)))
     out = []
     for s in a.steps():
         if s.state["report"] is not None:
@@ -91,6 +94,9 @@ def _steps(tmp_path, n_steps: int):
 
 
 def test_newton_converges_quadratically_on_plastic_steps(tmp_path):
+    """Newton's rate in its basin, on the thesis's pointwise form (the tangent of either form is exact:
+    tests/physics/test_volumetric.py; on this 15-node body the nodal-patch form's pre-asymptotic,
+    line-searched phase is longer, so its rate is checked at the end of each step below)."""
     _, steps = _steps(tmp_path, 2)
     orders = []
     for s, p_max in steps:
@@ -101,6 +107,21 @@ def test_newton_converges_quadratically_on_plastic_steps(tmp_path):
     # measured: 1.96 and 2.16 (steps 1 and 2; step 1 enters plasticity from the elastic predictor)
     assert len(orders) >= 2
     assert min(orders) >= 1.8, orders
+
+
+def test_newton_ends_quadratically_on_plastic_steps_of_the_nodal_patch_form(tmp_path):
+    """The last triplet of each plastic step whose residuals are all above 1e-12 (the scaled residual's
+    round-off here: a quadratic step from 2.6e-8 would reach 1e-15, it stops at 9e-13): order >= 1.8
+    (measured 2.0 and 2.03; the steps take 8 and 17 iterations against 7 and 9 pointwise: the line
+    search works longer while points yield)."""
+    _, steps = _steps(tmp_path, 2, "nodal_patch")
+    for s, p_max in steps:
+        report = s.state["report"]
+        assert p_max > 1e-3 and report.converged
+        r = np.max(np.asarray(report.history), axis=1)
+        k = int(np.flatnonzero(r > 1e-12)[-1])
+        order = float(np.log(r[k] / r[k - 1]) / np.log(r[k - 1] / r[k - 2]))
+        assert order >= 1.8, (order, r)
 
 
 def _wrong(mode: str):
