@@ -95,9 +95,10 @@ def test_hot_start_is_in_equilibrium(tmp_path):
 def test_deliberate_mismatch_expands_and_warns(tmp_path, caplog):
     T_sf = 293.15
     with caplog.at_level(logging.WARNING):
-        _summary, rows = _run(tmp_path, f"stress_free_temperature_K = {T_sf}")
-    assert any("stress_free_temperature_K" in r.getMessage() and "not in equilibrium" in r.getMessage()
-               for r in caplog.records)
+        summary, rows = _run(tmp_path, f"stress_free_temperature_K = {T_sf}")
+    said = [r for r in caplog.records if "stress_free_temperature_K" in r.getMessage()]
+    assert len(said) == 1 and "not in equilibrium" in said[0].getMessage()  # said once
+    assert [w for w in summary["warnings"] if "stress_free_temperature_K" in w]  # and kept in the summary
     from lmesim.materials.presets import preset
 
     alpha = preset("P265GH_johnson_cook").expansion_1_K

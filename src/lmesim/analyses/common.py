@@ -100,10 +100,11 @@ BASIS = {
 MECHANICAL_BASIS = {
     **BASIS,
     "volumetric": Key(str, "nodal_patch",
-                      "volume change of the material points: \"nodal_patch\" (default: averaged over the points "
-                      "nearest each node, free of volumetric locking for nearly incompressible elasticity and "
-                      "plastic flow; docs/locking.md) | \"pointwise\" (each point its own, the thesis's form: locks "
-                      "near Poisson's ratio 1/2 or under sticking plastic flow at 3 or more points per triangle)",
+                      "volume change of the material points: \"nodal_patch\" (default: log J projected on the "
+                      "linear polynomials of patches of about 9 nodes, free of volumetric locking for nearly "
+                      "incompressible elasticity and plastic flow; docs/locking.md) | \"pointwise\" (each point its "
+                      "own, the thesis's form: locks near Poisson's ratio 1/2 or under sticking plastic flow at 3 or "
+                      "more points per triangle)",
                       one_of("nodal_patch", "pointwise")),
 }
 

@@ -103,13 +103,14 @@ def require(case: Case, keys: tuple[str, ...]) -> None:
                              "give a number)")
 
 
-def with_stress_free_temperature(material: Material, case: Case) -> Material:
+def with_stress_free_temperature(material: Material, case: Case, warnings: list[str] | None = None) -> Material:
     """The material of a body with the keys only a body reads (:data:`BODY_ONLY`): its stress-free
     temperature, ``[material] stress_free_temperature_K`` or the initial temperature (a hot body given
     in its hot shape starts in equilibrium), and ``[material] flow_stress_factor`` when given.
 
     A case that names a stress-free temperature other than the initial one starts with a thermal
-    strain ``3 alpha (T0 - T_sf)`` on purpose: that is logged as a warning.
+    strain ``3 alpha (T0 - T_sf)`` on purpose: that warning is appended to ``warnings`` (the analysis's,
+    kept in summary.json) when a list is given (once); the analysis logs it when it prepares.
     """
     T0 = case["initial"]["temperature_K"]
     given = case["material"].get("stress_free_temperature_K")
@@ -120,8 +121,10 @@ def with_stress_free_temperature(material: Material, case: Case) -> Material:
     except MaterialError as exc:
         raise case.error(f"[material] {exc}") from None
     strain = float(out.thermal_strain(T0))
-    if given is not None and given != T0 and strain != 0.0:
-        logger.warning("%s: [material] stress_free_temperature_K = %g K differs from [initial] temperature_K = "
-                       "%g K: the body starts with a thermal strain of %.3g %% and is not in equilibrium",
-                       case.src, given, T0, 100.0 * strain)
+    if given is not None and given != T0 and strain != 0.0 and warnings is not None:
+        message = (f"[material] stress_free_temperature_K = {given:g} K differs from [initial] temperature_K = "
+                   f"{T0:g} K: the body starts with a thermal strain of {100.0 * strain:.3g} % and is not in "
+                   "equilibrium")
+        if message not in warnings:
+            warnings.append(message)
     return out

@@ -171,7 +171,7 @@ class Thermomechanical(CoupledOutputs):
             if isothermal and bc["type"] in COUPLED_THERMAL_BCS:
                 raise case.error(f"{bc['where']}: a {bc['type']} condition with [thermal] mode = \"isothermal\" "
                                  "would be ignored (the temperatures are held)")
-        self.material = with_stress_free_temperature(build_material(case, case.src), case)
+        self.material = with_stress_free_temperature(build_material(case, case.src), case, self.warnings)
         if self.material.melting_temperature_K() <= case["initial"]["temperature_K"]:
             raise case.error(f"[initial] temperature_K = {case['initial']['temperature_K']:g} is at or above the "
                              f"material's melting temperature {self.material.melting_temperature_K():g} K")
@@ -343,6 +343,8 @@ class Thermomechanical(CoupledOutputs):
 
     def build_model(self) -> None:
         case = self.case
+        for message in self.warnings:  # the checks' warnings (a deliberate thermal mismatch), said once
+            log.warning("%s: %s", case.src, message)
         self.update = ConstitutiveUpdate(self.material)
         conduction = case["thermal"]["conduction"] and case["thermal"]["mode"] == "coupled"
         self.body = CoupledBody(self.bb, self.update, conduction, volumetric=case["basis"]["volumetric"])

@@ -185,7 +185,7 @@ class CoupledOutputs(MeshAnalysis):
             T = st.store["T_prev"].copy()  # copies: the store is committed in place by later steps
             power = np.zeros(m)
         else:
-            sig = terms.update.cauchy(terms.F)
+            sig = self.body.cauchy_stress(terms)
             T = terms.T
             power = terms.update.plastic_work / max(s["dt"], 1e-300)
         return {"T_K": T, "eq_plastic_strain": st.store["p"].copy(), "von_mises_Pa": von_mises(sig),

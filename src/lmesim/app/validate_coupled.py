@@ -40,9 +40,10 @@ TABLE_42_LABELS = {"final_length_mm": "final length, mm", "mushroom_radius_mm": 
 LOCKING_GAMMAS = (0.5, 1.0, 1.8)
 LOCKING_SETS = (("5 x 50, 1 point", [5, 50], 1), ("10 x 100, 1 point", [10, 100], 1),
                 ("5 x 50, 4 points", [5, 50], 4), ("10 x 100, 4 points", [10, 100], 4))
-#: The volumetric forms of the study: the default on every set, the thesis's pointwise form on the
-#: coarse sets (where it locks most; the refined pointwise runs take 4-8 minutes each)
-LOCKING_FORMS = (("nodal_patch", ("5 x 50, 1 point", "10 x 100, 1 point", "5 x 50, 4 points", "10 x 100, 4 points")),
+#: The volumetric forms of the study: the default and the thesis's pointwise form on the coarse
+#: sets (where the pointwise form locks most) and the default on the refined one-point set (the
+#: refined 4-point runs take 4-15 minutes each on the 2-core machine and are left out)
+LOCKING_FORMS = (("nodal_patch", ("5 x 50, 1 point", "10 x 100, 1 point", "5 x 50, 4 points")),
                  ("pointwise", ("5 x 50, 1 point", "5 x 50, 4 points")))
 
 #: The run plots the report shows (copied into docs/figures as <example>_<plot>).

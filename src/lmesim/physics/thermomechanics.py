@@ -161,6 +161,17 @@ class CoupledBody:
         gT[:, : self.dim] = sf.gradient(T)
         return F, Tp, gT
 
+    def cauchy_stress(self, terms: BodyTerms) -> np.ndarray:
+        """Cauchy stress (m, 3, 3), Pa, of evaluated terms: ``P F^T / J``, less the stabilisation's
+        isotropic part ``kappa_s (theta - thetabar) / J`` with the patch-projected volume change (the
+        hourglass-like stress that ties each point's volume to its patch's carries no physical pressure:
+        the reported pressure is the patch's projected one, as a mixed method reports its pressure field)."""
+        sig = terms.update.cauchy(terms.F)
+        if terms.patch is not None:
+            J = np.linalg.det(terms.F)
+            sig -= (self.averaging.stabilisation * terms.patch.delta / J)[:, None, None] * np.eye(3)
+        return sig
+
     def stored_elastic_energy(self, F: np.ndarray, Fp: np.ndarray) -> np.ndarray:
         """Stored elastic energy density ``mu |dev e|^2 + kappa/2 theta^2`` (m,) J/m^3, ``e = 1/2 log(Fe^T Fe)``,
         with ``theta = log Jbar`` of the point's patch when the volume change is patch-averaged
