@@ -341,6 +341,9 @@ add("material_density_zero", sub("transient", "density_kg_m3 = 7850.0", "density
 add("material_heat_capacity_missing", sub("transient", "heat_capacity_J_kgK = 500.0\n", ""), "heat_capacity_J_kgK")
 add("material_expansion_in_elastic_case", sub("elastic", "poisson = 0.3", "poisson = 0.3\nexpansion_1_K = 1.2e-5"),
     "expansion_1_K")
+# a unit slip (12 for 12e-6 1/K): beyond +-2e-3 1/K, refused (a -0.1 once ran to completion, cooling the body to T_sf)
+add("material_expansion_unit_slip", sub("point", 'preset = "mild_steel_power_law"',
+                                        'preset = "mild_steel_power_law"\nexpansion_1_K = 12.0'), "expansion_1_K")
 add("material_young_in_thermal_case", sub("transient", "density_kg_m3 = 7850.0",
                                           "density_kg_m3 = 7850.0\nyoung_Pa = 2e11"), "young_Pa")
 add("material_density_in_steady_case", sub("steady", "conductivity_W_mK = 46.0",

@@ -47,6 +47,11 @@ TABULATED: dict[str, tuple[str, bool]] = {
 }
 
 
+#: The largest linear thermal expansion coefficient accepted, 1/K: ten times that of the most
+#: expansive polymers; a value beyond it is a unit slip (e.g. 12 for 12e-6 1/K)
+MAX_EXPANSION_1_K = 2e-3
+
+
 class MaterialError(InputError):
     """Invalid material parameter; the message is one line naming it."""
 
@@ -319,6 +324,12 @@ class Material:
             raise MaterialError(f"{where}: poisson = {self.poisson} must be in (-1, 0.5)")
         if not math.isfinite(self.expansion_1_K):
             raise MaterialError(f"{where}: expansion_1_K = {self.expansion_1_K} must be finite")
+        alpha_table = table_of(self.expansion_1_K)
+        alphas = np.asarray(alpha_table.values if alpha_table is not None else [self.expansion_1_K], dtype=float)
+        if np.any(np.abs(alphas) > MAX_EXPANSION_1_K):
+            raise MaterialError(f"{where}: expansion_1_K = {alphas[np.argmax(np.abs(alphas))]:g} 1/K is beyond "
+                                f"+-{MAX_EXPANSION_1_K:g} 1/K (metals 1e-5 to 3e-5, polymers up to 2e-4): "
+                                "a unit slip (1/K, not 1e-6/K)?")
         if not self.modulus_temperature_coefficient_1_K >= 0.0:
             raise MaterialError(f"{where}: modulus_temperature_coefficient_1_K = "
                                 f"{self.modulus_temperature_coefficient_1_K} must be >= 0")
