@@ -274,20 +274,15 @@ point-to-point oscillation of volumetric locking (figure 4.11-f).
 
 {locking}
 
-Reading. With one material point per triangle the deformation barely depends on gamma or
-on the node set (final length 21.39-21.42 mm, mushroom radius 6.75-7.10 mm), as the
-thesis found ("with only one material point per simplex, the density of nodes do not
-have an influence"). Four points per triangle lock as gamma grows, most on the coarse
-set, which has the most points per node: at gamma 1.0 its mushroom radius falls to
-6.44 mm, at gamma 1.8 to 5.24 mm with a final length of 20.57 mm and a plastic strain
-peak of 1.13: the bar hardly spreads. The refined set with 4 points locks less (6.24 mm
-at gamma 1.8). So the thesis's conclusion holds: a small gamma and one point per
-triangle avoid locking; gamma >= 1.0 with 4 points does not. The checkerboard index is
-0.7-1.2 in every configuration and does not separate them: at 80 us the pressure field
-still carries the elastic waves of the impact at the scale of the points (several GPa
-at single points), which the average-acceleration Newmark scheme does not damp. Comparing
-pressure fields as in figure 4.11-f needs a dissipative integrator (e.g. generalized-alpha)
-or a pressure averaged over the wave period; locking here shows in the deformed shape.
+Reading. Rows without a suffix use the default volume change, `volumetric = "nodal_patch"`
+(`docs/locking.md`); rows marked "pointwise" use the thesis's form, one volume change per
+material point. The thesis found that one material point per triangle and a small gamma
+avoid locking and that 4 points with gamma >= 1.0 lock; the pointwise rows reproduce that
+(the bar hardly spreads at 4 points and gamma 1.8). With the default form the final length
+and the mushroom radius should depend little on gamma, on the node set and on the number of
+points: compare the rows of one gamma. The checkerboard index does not separate the cases:
+at 80 us the pressure field still carries the elastic waves of the impact at the scale of
+the points, which the average-acceleration Newmark scheme does not damp.
 
 ![locking study, pressure](figures/taylor_locking_pressure.png)
 ![locking study, plastic strain](figures/taylor_locking_plastic_strain.png)
