@@ -269,6 +269,10 @@ def main(argv: list[str] | None = None) -> int:
     from lmesim.app.validate_contact import contact_section
 
     contact = contact_section(out, figdir)
+    log.info("volumetric locking: sticking upsetting")
+    from lmesim.app.validate_locking import locking_section
+
+    locking = locking_section(out, figdir)
     elapsed = time.perf_counter() - started
     plate = examples["conduction_plate"]["metrics"]
     text = VALIDATION_TEMPLATE.format(
@@ -278,7 +282,7 @@ def main(argv: list[str] | None = None) -> int:
         conv="\n".join(conv_rows), rate=rate, elastic="\n".join(elastic), tol="\n".join(tol_rows),
         patch_example=examples["patch_test"]["metrics"]["F_error_L2_relative"],
     )
-    report.write_text(text + "\n" + materials + "\n" + coupled + "\n" + contact)
+    report.write_text(text + "\n" + materials + "\n" + coupled + "\n" + contact + "\n" + locking)
     log.info("wrote %s in %.0f s", report, elapsed)
     return 0
 
