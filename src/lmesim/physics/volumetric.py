@@ -57,10 +57,11 @@ SEED_SPACING = 2.5
 
 #: stiffness of the points' own volume change about the patch projection, in shear moduli: the
 #: deviatoric energy of plastic flow ignores the volume, so without it a point's J is free within its
-#: patch (in the neck of the necking test the Cauchy von Mises stress tau/J reached 9 GPa; 4.9 GPa at
-#: 0.02 mu, 1.4 GPa at 0.1 mu); 0.1 mu is far below what locks (the bulk modulus is 2.2 mu at Poisson's
-#: ratio 0.3, 1.7e4 mu at 0.4999): docs/locking.md
-STABILISATION = 0.1
+#: patch. Chosen by measurement (docs/locking.md): the Taylor bar's mushroom radius is 7.38 / 7.26 /
+#: 7.23 / 7.20 mm at 0 / 0.01 / 0.02 / 0.1 mu (Table 4.2: 6.80-7.24), the sticking upsetting's force
+#: spread over 1/3/6 points per triangle (10 x 20 nodes) 3.6 / 3.0 / 3.4 / 8.1 % (the stabilisation
+#: stiffens the plastic flow: +15 % at 0.1 mu)
+STABILISATION = 0.02
 
 
 def patch_seeds(nodes: np.ndarray, spacing: float) -> np.ndarray:
