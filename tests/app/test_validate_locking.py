@@ -39,9 +39,9 @@ def band(runs):
     return vl.slab_band(examples_dir() / "hot_upsetting.toml", runs[("nodal_patch", 3)].mean_T_K)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 16: the point stabilisation kappa_s = 0.1 mu (commit 087533b) "
-                   "stiffens the 3-point run: 23.0 and 24.9 kN, 8.2 % apart (3.2 % with kappa_s = 0)")
 def test_nodal_patch_forces_agree_across_point_counts(runs):
+    """1 and 3 points per triangle within 5 % on this coarse, long-stepped set (kappa_s = 0.02 mu; it was 8.2 %
+    apart at 0.1 mu, which stiffened the 3-point run)."""
     f1, f3 = runs[("nodal_patch", 1)].force_N, runs[("nodal_patch", 3)].force_N
     assert abs(f3 - f1) / min(f1, f3) < 0.05  # pointwise: 70 % on this set
 
