@@ -606,11 +606,12 @@ same nine nodal_patch runs gave 20.97/21.65/21.73, 20.88/21.45/21.70 and 20.51/2
 lowest; the two finest within 1.8 %; no point beyond 2.1 p_avg outside the corners). With
 `physics.volumetric.STABILISATION` set to 0.01 in the process (kappa_s = 0.01 mu, about 4 sigma_0
 here; sources of commit 087533b): 21.74/22.39/22.37 kN on 10 x 20 and 21.14/21.72/21.77 kN on
-20 x 40 (spreads 3.0 % on both), and at 0.001: 21.11/21.76/21.81 kN on 10 x 20 (3.3 %). The
-default kappa_s = 0.1 mu (7.7 GPa, about 42 sigma_0 at 1100 K) penalises each point's deviation
-of log J from its patch's linear field with the elastic shear modulus, while the sticking flow
-that needs that deviation is resisted by the flow stress: at 3 points it raises the end force by
-15 % on 10 x 20, 7 % on 20 x 40 and 33 % on a 5 x 10 set over kappa_s = 0.
+20 x 40 (spreads 3.0 % on both), and at 0.001: 21.11/21.76/21.81 kN on 10 x 20 (3.3 %). With
+kappa_s = 0.1 mu (7.7 GPa, about 42 sigma_0 at 1100 K; the default until commit a31ecab chose
+0.02 mu, the value of the tables above) the stabilisation, which penalises each point's deviation
+of log J from its patch's linear field with the elastic shear modulus while the sticking flow
+that needs that deviation is resisted by the flow stress, raised the 3-point end force by 15 % on
+10 x 20, 7 % on 20 x 40 and 33 % on a 5 x 10 set over kappa_s = 0 (spreads 8.1, 5.1 and 3.3 %).
 
 ### Material-point pressure
 
