@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import platform
+import sys
 import tempfile
 import time
 from collections import defaultdict
@@ -98,7 +99,7 @@ def main() -> None:
         t = case["time"]
         overrides = {"basis": {"volumetric": args.volumetric},
                      "time": {"end_s": args.steps * t["dt_s"], "dt_max_s": t["dt_s"]}}
-        if "--points" in __import__("sys").argv:
+        if "--points" in sys.argv:
             overrides["geometry"] = {"points_per_simplex": args.points}
         analysis = prepare(load_case(args.case, overrides))
     else:

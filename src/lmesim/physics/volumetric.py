@@ -154,10 +154,9 @@ class NodalPatches:
             self._transpose = node_adjacency(self.offsets, self.nodes, self.n_nodes)
         return self._transpose
 
-    def coefficients(self, values: np.ndarray, basis: np.ndarray | None = None) -> np.ndarray:
-        """(P, r) ``sum_{q in c} w_q basis_q values_q`` of a point field (m,) (``basis``: psi by default)."""
-        basis = self.psi if basis is None else basis
-        return np.stack([np.bincount(self.patch, self.weights * basis[:, k] * values, minlength=self.n_patches)
+    def coefficients(self, values: np.ndarray) -> np.ndarray:
+        """(P, r) ``sum_{q in c} w_q psi_q values_q`` of a point field (m,): its projection's coefficients."""
+        return np.stack([np.bincount(self.patch, self.weights * self.psi[:, k] * values, minlength=self.n_patches)
                          for k in range(self.rank)], axis=1)
 
     def project(self, values: np.ndarray) -> np.ndarray:

@@ -146,10 +146,8 @@ class ElasticProblem:
                 trial = divergence_operator(sf.grads, bb.hoop, sf.offsets, sf.indices, sf.n_nodes)
                 test = trial if bb.test_grads is sf.grads else divergence_operator(
                     bb.test_grads, bb.hoop, sf.offsets, sf.indices, sf.n_nodes)
-                shear = np.mean(np.broadcast_to(np.asarray(self.young, dtype=float) / (
-                    2.0 * (1.0 + np.asarray(self.poisson, dtype=float))), (sf.n_points,)))
                 k = (k + patch_volumetric_stiffness(self.patches, test, trial, self._bulk(),
-                                                    STABILISATION * float(shear))).tocsr()
+                                                    self._stabilisation())).tocsr()
             self._cache["k"] = k
         return self._cache["k"]
 
@@ -159,6 +157,11 @@ class ElasticProblem:
         young = np.broadcast_to(np.asarray(self.young, dtype=float), (m,))
         poisson = np.broadcast_to(np.asarray(self.poisson, dtype=float), (m,))
         return young / (3.0 * (1.0 - 2.0 * poisson))
+
+    def _stabilisation(self) -> float:
+        """Modulus of the volume stabilisation, Pa: ``STABILISATION`` times the mean shear modulus."""
+        shear = np.asarray(self.young, dtype=float) / (2.0 * (1.0 + np.asarray(self.poisson, dtype=float)))
+        return STABILISATION * float(np.mean(shear))
 
     @property
     def patches(self) -> NodalPatches | None:
@@ -178,9 +181,7 @@ class ElasticProblem:
         if self.patches is not None:
             theta = np.trace(grad_u, axis1=1, axis2=2)
             bar = self.patches.project(theta)
-            shear = np.asarray(self.young, dtype=float) / (2.0 * (1.0 + np.asarray(self.poisson, dtype=float)))
-            kappa_s = STABILISATION * float(np.mean(shear))
-            sig = sig + ((self._bulk() - kappa_s) * (bar - theta))[:, None, None] * np.eye(3)
+            sig = sig + ((self._bulk() - self._stabilisation()) * (bar - theta))[:, None, None] * np.eye(3)
         return sig
 
     def fixed_values(self, t: float) -> np.ndarray:
