@@ -2,8 +2,8 @@
 
 SI units everywhere: metres, seconds, kelvin, pascals, watts, kilograms.
 
-``lmesim.run_case`` and ``lmesim.check_case`` are the API behind ``lmesim run`` and
-``lmesim check``; they are imported on first use, so ``import lmesim.basis`` loads
+``lmesim.run_case``, ``lmesim.check_case`` and ``lmesim.sweep`` are the API behind
+``lmesim run``, ``lmesim check`` and ``lmesim sweep``; they are imported on first use, so ``import lmesim.basis`` loads
 neither the application layer nor matplotlib, meshio or tqdm. Bad input raises an
 :class:`InputError` (a :class:`CaseError` for the case file); a failed solve returns
 a summary with ``status = "failed"``.
@@ -24,7 +24,8 @@ os.environ.setdefault("KMP_BLOCKTIME", "0")
 
 from lmesim.core.errors import CaseError, InputError, LmesimError, SolverError
 
-__all__ = ["CaseError", "InputError", "LmesimError", "SolverError", "__version__", "check_case", "run_case"]
+__all__ = ["CaseError", "InputError", "LmesimError", "SolverError", "__version__", "check_case", "run_case",
+           "sweep"]
 
 
 def __getattr__(name: str) -> Any:
@@ -32,4 +33,8 @@ def __getattr__(name: str) -> Any:
         from lmesim.app import runner
 
         return getattr(runner, name)
+    if name == "sweep":  # lmesim.sweep(SWEEP.toml, out=DIR): the records of lmesim sweep (docs/sweeps.md)
+        from lmesim.app.sweep import run_sweep
+
+        return run_sweep
     raise AttributeError(f"module 'lmesim' has no attribute {name!r}")

@@ -1,4 +1,4 @@
-"""Command line: ``lmesim run``, ``lmesim check``, ``lmesim cases``, ``lmesim materials``.
+"""Command line: ``lmesim run``, ``lmesim check``, ``lmesim sweep``, ``lmesim cases``, ``lmesim materials``.
 
 Exit codes: 0 success; 1 the solver failed (results so far are kept, ``summary.json``
 says ``failed`` and where and when); 2 bad input (one line on stderr, nothing written);
@@ -44,9 +44,24 @@ def _parser() -> argparse.ArgumentParser:
                      help="continue the run in --out from its newest checkpoint (same case, same lmesim version)")
     chk = sub.add_parser("check", help="validate a case file without running it")
     chk.add_argument("case")
+    for cmd in (run, chk):
+        cmd.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", dest="overrides",
+                         help="set a key of the case before it is validated, e.g. --set material.young_Pa=2.1e11, "
+                              "--set 'bc[ram].force_N.values=[0, -2e4]' (repeatable; docs/cases.md, Overrides)")
     for cmd in (run, chk):  # also after the command (lmesim check -v CASE); SUPPRESS keeps a -v given before it
         cmd.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
                          help="debug logging; check: what each [[bc]] acts on (nodes, boundary area)")
+    swp = sub.add_parser("sweep", help="run the variants of a sweep file on Dask (docs/sweeps.md)")
+    swp.add_argument("sweep", help="SWEEP.toml or the name of a shipped sweep (lmesim cases)")
+    swp.add_argument("--out", help="sweep directory to write (new, empty, or an earlier start's: its completed "
+                     "variants are kept)")
+    swp.add_argument("--scheduler", help="address of a running Dask scheduler (default: a local cluster)")
+    swp.add_argument("--dry-run", action="store_true", help="validate and list the variants, write nothing")
+    swp.add_argument("--max-variants", type=int, help="largest number of variants (replaces [sweep] max_variants)")
+    swp.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", dest="overrides",
+                     help="set a key of the base case for every variant (after [sweep] set; repeatable)")
+    swp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    swp.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS, help="debug logging")
     sub.add_parser("cases", help="list the shipped examples")
     sub.add_parser("materials", help="list the shipped material presets (docs/materials.md)")
     return p
@@ -128,18 +143,28 @@ def _main(args: argparse.Namespace) -> int:
     if args.command == "cases":
         for name, _path, desc in shipped_cases():
             _write_out(f"{name:28s} {desc}\n")
+        from lmesim.app.examples import shipped_sweeps
+
+        sweeps = shipped_sweeps()
+        if sweeps:
+            _write_out("\nsweeps (lmesim sweep NAME --out DIR):\n")
+            for name, _path, desc in sweeps:
+                _write_out(f"{name:28s} {desc}\n")
         return EXIT_OK
+    if args.command == "sweep":
+        return _sweep(args)
     try:
         path = resolve(args.case)  # a str: a name may mean a shipped example
         if args.command == "check":
-            analysis = check_analysis(path)
+            analysis = check_analysis(path, args.overrides or None)
             _write_out(f"{path}: ok ({describe(analysis.case)})\n")
             if args.verbose:  # what each [[bc]] acts on: a box that misses part of a face shows here
                 for line in analysis.condition_report():
                     _write_out(f"  {line}\n")
             return EXIT_OK
         log.debug("running %s into %s", path, args.out)
-        summary = run_case(path, args.out, progress=not args.no_progress, restart=args.restart, plot_process=True)
+        summary = run_case(path, args.out, args.overrides or None, progress=not args.no_progress, restart=args.restart,
+                           plot_process=True)
         _set_run_done()
     except INPUT_ERRORS as exc:
         _write_err(f"lmesim: error: {exc}\n")
@@ -157,6 +182,47 @@ def _main(args: argparse.Namespace) -> int:
     _write_out(f"{summary['case']}: completed in {summary['wall_time_s']:.2f} s, "
                f"{summary['steps']} steps -> {args.out}\n  {metrics}\n")
     return EXIT_OK
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    """``lmesim sweep``: exit 0 when every variant completed, 1 when some did not, 130 when interrupted."""
+    from lmesim.app.runner import INPUT_ERRORS
+    from lmesim.app.sweep import run_sweep
+    from lmesim.io.keypaths import format_value
+
+    if args.out is None and not args.dry_run:
+        _write_err("lmesim: error: lmesim sweep needs --out DIR (or --dry-run)\n")
+        return EXIT_INPUT
+    if args.max_variants is not None and args.max_variants < 1:
+        _write_err(f"lmesim: error: --max-variants {args.max_variants} must be >= 1\n")
+        return EXIT_INPUT
+    # the sweep's own handler takes SIGINT and SIGTERM from here: it cancels the variants and writes the tables
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        records = run_sweep(args.sweep, args.out, scheduler=args.scheduler, progress=not args.no_progress,
+                            dry_run=args.dry_run, max_variants=args.max_variants, overrides=args.overrides)
+    except INPUT_ERRORS as exc:
+        _write_err(f"lmesim: error: {exc}\n")
+        return EXIT_INPUT
+    if args.dry_run:
+        sweep = records.sweep
+        _write_out(f"{sweep.name}: {len(records)} variants of {sweep.case_path} ({sweep.combine})\n")
+        for row in records:
+            values = "  ".join(f"{p.name} = {format_value(row[p.name])}" for p in sweep.parameters)
+            _write_out(f"  {row['variant']}  {values}\n")
+            if getattr(args, "verbose", False):
+                _write_out(f"        {row['overrides']}\n")
+        return EXIT_OK
+    statuses = [r["status"] for r in records]
+    done = statuses.count("completed")
+    accepted = sum(1 for r in records if r.get("acceptable") is True)
+    line = (f"{records.sweep.name}: {done} of {len(records)} variants completed"
+            + (f", {accepted} acceptable" if records.sweep.constraints else "") + f" -> {args.out}\n")
+    if records.status == "interrupted":
+        _write_err(f"lmesim: sweep interrupted: {line}")
+        return EXIT_INTERRUPTED
+    _write_out(line)
+    return EXIT_OK if done == len(records) else EXIT_FAILED
 
 
 def _write_out(text: str, stream: str = "stdout") -> None:

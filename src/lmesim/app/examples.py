@@ -56,3 +56,32 @@ def resolve(name_or_path: str) -> Path:
     close = difflib.get_close_matches(name_or_path, names, n=3, cutoff=0.5)
     hint = f" (did you mean {', '.join(close)}?)" if close else " (lmesim cases lists the shipped examples)"
     raise CaseError(f"{name_or_path}: no such case file or shipped example{hint}")
+
+
+def shipped_sweeps() -> list[tuple[str, Path, str]]:
+    """(name, path, one-line description) of every shipped sweep file (``examples/sweeps/*.toml``)."""
+    out = []
+    for path in sorted((examples_dir() / "sweeps").glob("*.toml")):
+        try:
+            sweep = tomllib.loads(path.read_text()).get("sweep", {})
+        except tomllib.TOMLDecodeError:
+            sweep = {}
+        lines = str(sweep.get("description", "")).strip().splitlines()
+        out.append((path.stem, path, lines[0] if lines else ""))
+    return out
+
+
+def resolve_sweep(name_or_path: str | Path) -> Path:
+    """A sweep file path, or the shipped sweep of that name (CaseError naming the closest names otherwise)."""
+    if not isinstance(name_or_path, str | Path):
+        raise CaseError(f"{name_or_path!r}: a sweep is named by a file path or a shipped sweep's name")
+    path = Path(name_or_path)
+    if isinstance(name_or_path, Path) or path.suffix == ".toml" or path.is_file() or "/" in str(name_or_path):
+        return path
+    candidate = examples_dir() / "sweeps" / f"{name_or_path}.toml"
+    if candidate.exists():
+        return candidate
+    names = [n for n, _, _ in shipped_sweeps()]
+    close = difflib.get_close_matches(str(name_or_path), names, n=3, cutoff=0.5)
+    hint = f" (did you mean {', '.join(close)}?)" if close else " (lmesim cases lists the shipped sweeps)"
+    raise CaseError(f"{name_or_path}: no such sweep file or shipped sweep{hint}")

@@ -37,7 +37,7 @@ from lmesim.app.examples import resolve
 from lmesim.core.case import Case
 from lmesim.core.errors import InputError, RunInterrupted, SolverError
 from lmesim.core.jit import kernel_choice, record_kernels
-from lmesim.io.case import build_analysis, load_case, read_toml
+from lmesim.io.case import build_analysis, load_case, read_toml, resolved_toml
 from lmesim.io.checkpoint import (
     Checkpoint,
     CheckpointError,
@@ -47,10 +47,14 @@ from lmesim.io.checkpoint import (
     checkpoint_paths,
     latest_checkpoint,
 )
+from lmesim.io.keypaths import apply_overrides, normalise_overrides
 from lmesim.io.plot_worker import PlotWorker
 from lmesim.io.results import OutputError, ResumePoint, RunDirectory, check_output_dir
 
 log = logging.getLogger(__name__)
+
+#: the run directory's copy of the case as it ran (overrides applied)
+RESOLVED_CASE = "case.toml"
 
 #: Errors that mean "bad input": reported in one line with exit code 2.
 INPUT_ERRORS = (InputError,)
@@ -232,6 +236,8 @@ def execute(analysis: Analysis, out: str | Path, progress: bool = True,
     with interrupt_guard() as guard, record_kernels(analysis.kernels_used):
         run = RunDirectory(out, analysis.history_columns(),
                            ResumePoint(resume.meta["history_rows"], resume.meta["frames"]) if resume else None)
+        if case.raw:  # the case as it runs, overrides applied: rerun alone with lmesim run DIR/case.toml
+            run.write_text(RESOLVED_CASE, resolved_toml(case))
         checkpoints = _Checkpoints.of(analysis, run, resume)
         if resume is not None:  # after every refusal: the run directory now continues the earlier run
             log.info("%s: restarting from %s (step %d, t = %.6g s)", case.name, resume.path, resume.step,
@@ -295,6 +301,8 @@ def execute(analysis: Analysis, out: str | Path, progress: bool = True,
             status, message = "interrupted", f"stopped by {guard['signal']} after the last step (all steps kept)"
             log.debug("%s: %s", case.name, message)
         summary = {"case": case.name, "analysis": case.analysis, "case_file": str(case.path.resolve()),
+                   "resolved_case": RESOLVED_CASE if case.raw else None, "case_hash": case_hash(case),
+                   "overrides": dict(case.overrides),
                    "lmesim_version": __version__, **analysis.summary_info(),
                    "kernels": "+".join(sorted(analysis.kernels_used)) or None,
                    "steps": last.index if last is not None else 0,
@@ -340,9 +348,15 @@ def _plot_failed(analysis: Analysis, what: str, error: object) -> None:
     analysis.warnings.append(f"plot {what} not drawn: {error}")
 
 
-def run_case(path: str | Path, out: str | Path, overrides: dict | None = None,
+def run_case(path: str | Path, out: str | Path, overrides: Any = None,
              progress: bool = True, restart: bool = False, plot_process: bool = False) -> dict[str, Any]:
     """Validate, prepare and run a case file or a shipped example by name (the API behind ``lmesim run``).
+
+    overrides : values set at key paths of the case before it is validated, as ``--set``
+        does (docs/cases.md, "Overrides"): ``{"material.young_Pa": 2.1e11,
+        "bc[ram].force_N.values": [...]}`` or ``["initial.velocity_m_s[1]=-200"]``; errors
+        name the override. The run directory's ``case.toml`` is the case as it ran and
+        ``summary.json`` lists the overrides.
 
     restart : continue the run in ``out`` from its newest checkpoint (``--restart``);
         refused (InputError, nothing changed) for an analysis that cannot restart, a
@@ -382,20 +396,18 @@ def run_case(path: str | Path, out: str | Path, overrides: dict | None = None,
             worker.close()
 
 
-def _wants_plots(path: str | Path, overrides: dict | None) -> bool:
+def _wants_plots(path: str | Path, overrides: Any) -> bool:
     """Whether the case asks for plots (``[output] plots``, default true); False for a file that will be refused.
 
     A quick look before the case is validated, so that the plot child starts as early as
     possible, and not at all for ``plots = false`` or bad input.
     """
     try:
-        raw = read_toml(Path(resolve(path)))
+        raw = apply_overrides(read_toml(Path(resolve(path))), normalise_overrides(overrides))
     except (InputError, OSError, TypeError):
         return False
     output = raw.get("output", {})
-    plots = (overrides or {}).get("output", {}).get("plots", output.get("plots", True) if isinstance(output, dict)
-                                                     else True)
-    return plots is not False
+    return not isinstance(output, dict) or output.get("plots", True) is not False
 
 
 def _check_restartable(out: Path) -> None:
@@ -412,7 +424,7 @@ def _check_restartable(out: Path) -> None:
                               "run it again)")
 
 
-def check_case(path: str | Path, overrides: dict | None = None) -> Case:
+def check_case(path: str | Path, overrides: Any = None) -> Case:
     """Validate a case file and build everything ``run`` would build before solving.
 
     The geometry, the basis at the material points, probes and nodes, and the regions
@@ -421,7 +433,7 @@ def check_case(path: str | Path, overrides: dict | None = None) -> Case:
     return check_analysis(path, overrides).case
 
 
-def check_analysis(path: str | Path, overrides: dict | None = None) -> Analysis:
+def check_analysis(path: str | Path, overrides: Any = None) -> Analysis:
     """:func:`check_case`, returning the prepared analysis (``lmesim check -v`` reports its conditions)."""
     kernel_choice()
     case = load_case(resolve(path), overrides)

@@ -23,6 +23,7 @@ class Case:
     path : the case file
     sections : {section name: {key: value}} with defaults filled in
     given : {section name: set of keys the file gave} (to tell defaults from choices)
+    raw : the parsed file after the overrides; overrides : (key path, value) applied
     """
 
     path: Path
@@ -33,6 +34,10 @@ class Case:
     #: the other arrays of tables an analysis declares (e.g. ``[[phase]]``), by name
     arrays: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
     given: dict[str, set[str]] = field(default_factory=dict)
+    #: the parsed case file after the overrides (what ``case.toml`` of the run directory holds)
+    raw: dict[str, Any] = field(default_factory=dict)
+    #: the overrides applied, as (key path, value) in the order given
+    overrides: list[tuple[str, Any]] = field(default_factory=list)
 
     def __getitem__(self, name: str) -> dict[str, Any]:
         return self.sections[name]

@@ -10,7 +10,10 @@ and returns a :class:`~lmesim.core.case.Case` or raises
 
 from __future__ import annotations
 
+import copy
 import difflib
+import json
+import re
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -20,8 +23,10 @@ from lmesim.analyses.material_keys import MATERIAL
 from lmesim.core.case import Case
 from lmesim.core.errors import CaseError
 from lmesim.core.schema import REQUIRED, Key, label, non_negative, positive, validate_table
+from lmesim.io.keypaths import Override, OverrideError, apply_overrides, normalise_overrides
 
-__all__ = ["CASE", "OUTPUT", "Case", "CaseError", "build_analysis", "load_case", "read_toml"]
+__all__ = ["CASE", "OUTPUT", "Case", "CaseError", "OverrideError", "build_analysis", "load_case", "read_toml",
+           "resolved_toml"]
 
 CASE = {
     "name": Key(str, REQUIRED, "case name, used in outputs (printable, no commas or colons)", label),
@@ -105,26 +110,109 @@ def _elsewhere(section: str, here: type[Analysis]) -> dict[str, str]:
     return out
 
 
-def load_case(path: str | Path, overrides: dict[str, dict[str, Any]] | None = None) -> Case:
-    """Read and validate a case file.
+def load_case(path: str | Path, overrides: Any = None) -> Case:
+    """Read and validate a case file, with overrides applied before validation.
 
     Parameters
     ----------
     path : the TOML file
-    overrides : {section: {key: value}} applied before validation (reduced CI runs)
+    overrides : key paths and their values (:func:`lmesim.io.keypaths.normalise_overrides`:
+        ``{"material.young_Pa": 2.1e11}``, ``{"time": {"end_s": 1.0}}`` or
+        ``["bc[ram].force_N.values=[0, -1e4]"]``), docs/cases.md "Overrides"
 
     Raises
     ------
     CaseError
-        one line naming the file and the key.
+        one line naming the file and the key; an :class:`OverrideError` naming the
+        override when the file alone is valid and an override makes it invalid.
     """
     if not isinstance(path, str | Path):
         raise CaseError(f"{path!r}: a case file is named by a path")
     path = Path(path)
-    src = str(path)
     raw = read_toml(path)
-    for section, values in (overrides or {}).items():
-        raw.setdefault(section, {}).update(values)
+    changes = normalise_overrides(overrides)
+    if not changes:
+        return _validate(raw, path, [])
+    resolved = apply_overrides(copy.deepcopy(raw), changes)
+    try:
+        return _validate(resolved, path, changes)
+    except OverrideError:
+        raise
+    except CaseError as exc:
+        raise _blame(exc, raw, path, changes) from None
+
+
+def _blame(exc: CaseError, raw: dict[str, Any], path: Path, changes: list[Override]) -> CaseError:
+    """The error of a case made invalid by its overrides, naming the ones that do it.
+
+    The file alone, then each override alone on it, is validated again: an override that
+    fails alone is named; when only their combination fails, all are named. An error of
+    the file itself is returned as it is.
+    """
+    try:
+        _validate(copy.deepcopy(raw), path, [])
+    except CaseError as base:
+        if str(base) == str(exc):
+            return exc
+    culprits = []
+    for ov in changes:
+        try:
+            _validate(apply_overrides(copy.deepcopy(raw), [ov]), path, [ov])
+        except CaseError:
+            culprits.append(ov)
+    message = str(exc).removeprefix(f"{path}: ")
+    named = culprits or changes
+    return OverrideError(f"{'; '.join(ov.label for ov in named)}: {message}")
+
+
+def resolved_toml(case: Case) -> str:
+    """The case file as it ran: its tables after the overrides, as TOML text (comments are not kept).
+
+    ``[geometry] file`` is written as an absolute path, so that the file runs from any folder
+    (``lmesim run RUN_DIR/case.toml``).
+    """
+    raw = copy.deepcopy(case.raw)
+    geometry = raw.get("geometry")
+    if isinstance(geometry, dict) and isinstance(geometry.get("file"), str):
+        geometry["file"] = str((case.path.parent / geometry["file"]).resolve())
+    lines = [f"# {case.name}: the case as run by lmesim, from {case.path.resolve()}"]
+    lines += [f"# override {p} = {toml_value(v)}" for p, v in case.overrides]
+
+    def tables(v: Any) -> list[dict]:  # the entries of a section ([key]) or an array of tables ([[key]])
+        if isinstance(v, dict):
+            return [v]
+        return v if isinstance(v, list) and v and all(isinstance(e, dict) for e in v) else []
+
+    lines += [f"{k} = {toml_value(v)}" for k, v in raw.items() if not tables(v)]
+    for key, table in raw.items():
+        for entry in tables(table):
+            lines += ["", f"[{key}]" if isinstance(table, dict) else f"[[{key}]]"]
+            lines += [f"{_toml_key(k)} = {toml_value(v)}" for k, v in entry.items()]
+    return "\n".join(lines) + "\n"
+
+
+def toml_value(v: Any) -> str:
+    """One value as TOML text, on one line (tables inline); what :func:`tomllib.loads` reads back equal."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int | float):
+        return repr(v)  # 1e-05, inf, nan: TOML spells them so
+    if isinstance(v, str):
+        return json.dumps(v, ensure_ascii=False)  # JSON's escapes are TOML's basic-string escapes
+    if isinstance(v, list):
+        return "[" + ", ".join(toml_value(e) for e in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{_toml_key(k)} = {toml_value(e)}" for k, e in v.items()) + "}"
+    raise TypeError(f"{v!r} is not a TOML value")
+
+
+def _toml_key(key: str) -> str:
+    return key if re.fullmatch(r"[A-Za-z0-9_\-]+", key) else json.dumps(key, ensure_ascii=False)
+
+
+def _validate(raw: dict[str, Any], path: Path, changes: list[Override]) -> Case:
+    """The validated case of a parsed (and overridden) case file."""
+    src = str(path)
     if "case" not in raw:
         raise CaseError(f"{src}: missing section [case] (with name and analysis)")
     case_table = validate_table(raw["case"], CASE, "[case]", src)
@@ -166,7 +254,7 @@ def load_case(path: str | Path, overrides: dict[str, dict[str, Any]] | None = No
     sections["material"] = {**{k: None for k in MATERIAL},
                             **validate_table(material, material_spec, "[material]", src, not_here)}
     given["material"] = set(material) if isinstance(material, dict) else set()
-    case = Case(path, sections, given=given)
+    case = Case(path, sections, given=given, raw=raw, overrides=[(ov.path, ov.value) for ov in changes])
     for array in cls.arrays:
         spec = cls.arrays[array]
         seen: set[str] = set()

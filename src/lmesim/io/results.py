@@ -227,6 +227,15 @@ class RunDirectory:
         """Record a file (path relative to the run directory) in the manifest before writing it."""
         self._own(rel)
 
+    def write_text(self, rel: str, text: str) -> Path:
+        """Write a text file of the run directory (owned, replaced atomically); returns its path."""
+        self._own(rel)
+        path = self.root / rel
+        tmp = path.with_name(path.name + ".tmp")
+        tmp.write_text(text)
+        tmp.replace(path)
+        return path
+
     def _write_pending(self) -> None:
         """Append the buffered history rows to history.csv (one write of whole lines)."""
         if self._pending:

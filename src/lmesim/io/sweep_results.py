@@ -1,0 +1,96 @@
+"""A sweep's directory: ``sweep.json``, ``sweep.csv``, ``plots/`` and one run directory per variant.
+
+Layout (docs/outputs.md, "Sweeps")::
+
+    DIR/.lmesim-sweep        marks the folder as a sweep directory (reusable by a later start)
+    DIR/sweep.toml           the sweep file as given
+    DIR/sweep.json           status, parameters, constraints, and one record per variant
+    DIR/sweep.csv            one row per variant: the varied values, status, wall time, metrics
+    DIR/plots/*.png          each metric against each parameter; maps over a two-parameter grid
+    DIR/variants/v001/ ...   an ordinary run directory per variant (its case.toml reruns it alone)
+
+``--out`` may name a new or empty folder, or an earlier sweep's directory (its completed
+variants of the same case are kept); anything else is refused before anything is written.
+``sweep.json`` and ``sweep.csv`` are rewritten atomically after every variant, so an
+interrupted sweep's tables say which variants completed.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from lmesim.io.results import OutputError
+
+MARKER = ".lmesim-sweep"
+
+
+def check_sweep_dir(root: str | Path) -> Path:
+    """``--out`` of a sweep as a Path (OutputError if it is a file or a folder of other files)."""
+    if not isinstance(root, str | Path) or str(root).strip() == "":
+        raise OutputError("--out is empty: name the sweep directory to write")
+    path = Path(root)
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"--out {path}: is a file, not a directory")
+    if path.is_dir() and any(path.iterdir()) and not (path / MARKER).is_file():
+        raise OutputError(f"--out {path}: directory is not empty and is not an lmesim sweep directory (no "
+                          f"{MARKER}); choose a new or empty directory")
+    return path
+
+
+def open_sweep_dir(root: Path, sweep_text: str) -> None:
+    """Create the sweep directory with its marker and a copy of the sweep file."""
+    (root / "variants").mkdir(parents=True, exist_ok=True)
+    (root / "plots").mkdir(exist_ok=True)
+    (root / MARKER).write_text("# an lmesim sweep directory: lmesim sweep --out here again continues it\n")
+    write_atomic(root / "sweep.toml", sweep_text)
+
+
+def write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+def _json_safe(obj: Any) -> Any:
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_json_safe(v) for v in obj]
+    return obj
+
+
+def write_tables(root: Path, document: dict[str, Any], rows: list[dict[str, Any]], columns: list[str]) -> None:
+    """Write sweep.json (``document``) and sweep.csv (``rows`` in ``columns``), each atomically."""
+    write_atomic(root / "sweep.json", json.dumps(_json_safe(document), indent=2) + "\n")
+    text = io.StringIO()
+    writer = csv.writer(text)
+    writer.writerow(columns)
+    for row in rows:
+        writer.writerow(["" if row.get(c) is None else _cell(row.get(c)) for c in columns])
+    write_atomic(root / "sweep.csv", text.getvalue())
+
+
+def _cell(value: Any) -> Any:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else ""
+    if isinstance(value, list | dict):
+        return json.dumps(value)
+    return value
+
+
+def read_summary(run_dir: Path) -> dict[str, Any] | None:
+    """A variant's summary.json, or None when it has none (never run, or stopped before it was written)."""
+    try:
+        summary = json.loads((run_dir / "summary.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return summary if isinstance(summary, dict) else None

@@ -1,0 +1,167 @@
+"""A sweep survives a killed worker and an interrupt, and refuses bad input in one line with nothing written."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import psutil  # a dependency of dask.distributed
+import pytest
+
+from lmesim.app.cli import main
+from tests.app.test_sweep import write_sweep
+
+LMESIM = [sys.executable, "-m", "lmesim.app.cli"]
+#: four variants of a few seconds each on two workers
+FOUR = ("[[parameter]]\nname = \"impact_velocity_m_s\"\nkey = \"initial.velocity_m_s[1]\"\n"
+        "values = [-150.0, -175.0, -200.0, -225.0]\n")
+
+
+def _start(path: Path, out: Path) -> subprocess.Popen:
+    return subprocess.Popen([*LMESIM, "sweep", str(path), "--out", str(out), "--no-progress"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for(predicate, timeout_s: float = 120.0) -> None:
+    end = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > end:
+            raise AssertionError("timed out")
+        time.sleep(0.1)
+
+
+def _running_variant(out: Path) -> bool:
+    """A variant has started writing its history (its worker is inside run_case)."""
+    return any((d / "history.csv").is_file() and not (d / "summary.json").exists()
+               for d in (out / "variants").glob("v*"))
+
+
+def _completed(out: Path) -> list[str]:
+    return sorted(d.name for d in (out / "variants").glob("v*") if (d / "summary.json").is_file())
+
+
+def _check_no_dir_looks_complete(out: Path) -> None:
+    """A run directory with summary.json says completed only when it ran to its end."""
+    for d in (out / "variants").glob("v*"):
+        if (d / "summary.json").is_file():
+            summary = json.loads((d / "summary.json").read_text())
+            assert summary["status"] != "completed" or summary["end_time_s"] is not None, d
+
+
+@pytest.mark.slow
+def test_a_killed_worker_loses_at_most_its_variant(tmp_path):
+    path = write_sweep(tmp_path, body=FOUR)
+    out = tmp_path / "out"
+    proc = _start(path, out)
+    try:
+        _wait_for(lambda: _running_variant(out))
+        workers = [p for p in psutil.Process(proc.pid).children(recursive=True)
+                   if "multiprocessing" in " ".join(p.cmdline()) and "resource_tracker" not in " ".join(p.cmdline())]
+        assert workers, "no worker process found"
+        os.kill(workers[0].pid, signal.SIGKILL)
+        _, err = proc.communicate(timeout=240)
+    finally:
+        proc.kill()
+    doc = json.loads((out / "sweep.json").read_text())
+    statuses = [r["status"] for r in doc["records"]]
+    assert statuses.count("completed") >= 3, (statuses, err)  # the killed one is rerun by the scheduler or lost
+    assert set(statuses) <= {"completed", "lost"}
+    assert proc.returncode == (0 if statuses.count("completed") == 4 else 1), err
+    _check_no_dir_looks_complete(out)
+    # a second start completes whatever was lost, and reruns nothing completed
+    assert main(["sweep", str(path), "--out", str(out), "--no-progress"]) == 0
+    doc = json.loads((out / "sweep.json").read_text())
+    assert [r["status"] for r in doc["records"]] == ["completed"] * 4
+    assert sum(r["reused"] for r in doc["records"]) == statuses.count("completed")
+
+
+@pytest.mark.slow
+def test_an_interrupted_sweep_keeps_what_finished_and_a_restart_completes_it(tmp_path):
+    path = write_sweep(tmp_path, body=FOUR)
+    out = tmp_path / "out"
+    proc = _start(path, out)
+    try:
+        _wait_for(lambda: len(_completed(out)) >= 1)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert "interrupted" in err
+    doc = json.loads((out / "sweep.json").read_text())
+    assert doc["status"] == "interrupted"
+    done = [r["variant"] for r in doc["records"] if r["status"] == "completed"]
+    assert done and set(done) <= set(_completed(out))
+    assert all(r["status"] in ("completed", "not_run") for r in doc["records"])
+    _check_no_dir_looks_complete(out)
+    assert main(["sweep", str(path), "--out", str(out), "--no-progress"]) == 0
+    doc = json.loads((out / "sweep.json").read_text())
+    assert doc["status"] == "completed" and [r["status"] for r in doc["records"]] == ["completed"] * 4
+    assert [r["variant"] for r in doc["records"] if r["reused"]] == done
+
+
+def _param(**keys: str) -> str:
+    body = {"name": '"p"', "key": '"initial.velocity_m_s[1]"', "values": "[-150.0]"} | keys
+    return "[[parameter]]\n" + "".join(f"{k} = {v}\n" for k, v in body.items() if v is not None)
+
+
+@pytest.mark.parametrize("body, sweep_keys, words", [
+    (_param(key='"initial.velocity[1]"'), {}, ["variant v001", "initial.velocity", "did you mean"]),
+    (_param(key='"materia.young_Pa"'), {}, ["variant v001", "materia.young_Pa", "unknown section"]),
+    (_param(key='"bc[ram].z_m"'), {}, ["no [[bc]] named 'ram'"]),
+    (_param(values='"abc"'), {}, ["values", "must be"]),
+    (_param(values="[]"), {}, ["values", "must not be empty"]),
+    (_param(values='["fast"]'), {}, ["variant v001", "must be"]),
+    (_param(values="[nan]"), {}, ["[[parameter]] #1 values", "finite"]),
+    (_param(values=None, range="{start = 1.0, stop = 2.0, count = 2000}"), {}, ["2000 variants", "max_variants"]),
+    (_param(values=None, range="{start = 1.0, stop = 2.0}"), {}, ["range", "count"]),
+    (_param(values=None, scale="[1.0, 2.0]", key='"time.dt_min_s"'), {}, ["time.dt_min_s is not in the case file"]),
+    (_param(values=None), {}, ["exactly one of values, range or scale"]),
+    (_param(key=None), {}, ["needs key"]),
+    (_param(factor="0.0"), {}, ["factor"]),
+    ("", {}, ["no [[parameter]]"]),
+    (_param(), {"constraints": '["upset_mm >> 2"]'}, ["constraints[0]", "METRIC OP NUMBER"]),
+    (_param(), {"constraints": '["upset_mm > inf"]'}, ["finite"]),
+    (_param(), {"max_variants": "-1"}, ["max_variants", "> 0"]),
+    (_param(), {"case": '"nope.toml"'}, ["nope.toml"]),
+    (_param(), {"combine": '"zip"'}, ["combine", "grid, list"]),
+    (_param(), {"set": '["geometry.divisions=[0, 1]"]'}, ["variant v001", "[sweep] set[0] geometry.divisions"]),
+    (_param() + "[dask]\nscheduler = \"tcp://127.0.0.1:9\"\nconnect_timeout_s = 1.0\n", {},
+     ["tcp://127.0.0.1:9", "no Dask scheduler answers"]),
+    (_param() + "[dask]\nworkers = -2\n", {}, ["[dask] workers"]),
+    (_param() + "[cluster]\nkind = \"slurm\"\n", {}, ["[cluster]", "cores"]),
+    (_param() + "[mystery]\n", {}, ["unknown section [mystery]"]),
+])
+def test_bad_sweeps_fail_in_one_line_and_write_nothing(tmp_path, capsys, body, sweep_keys, words):
+    path = write_sweep(tmp_path, body=body or "\n", **sweep_keys)
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "Traceback" not in err, err
+    for w in words:
+        assert w in err, err
+    assert not out.exists()
+
+
+def test_bad_out_and_arguments(tmp_path, capsys):
+    path = write_sweep(tmp_path)
+    (tmp_path / "file").write_text("x")
+    (tmp_path / "busy").mkdir()
+    (tmp_path / "busy" / "mine.txt").write_text("keep")
+    for argv, word in ((["--out", str(tmp_path / "file")], "is a file"), (["--out", str(tmp_path / "busy")],
+                                                                          "not an lmesim sweep directory"),
+                       ([], "needs --out"), (["--out", str(tmp_path / "o"), "--max-variants", "0"], "--max-variants"),
+                       (["--out", str(tmp_path / "o"), "--max-variants", "2"], "more than [sweep] max_variants = 2"),
+                       (["--out", str(tmp_path / "o"), "--scheduler", "tcp://127.0.0.1:9"], "no Dask scheduler")):
+        if "--scheduler" in argv:
+            path = write_sweep(tmp_path, body=_param() + "[dask]\nconnect_timeout_s = 1.0\n")
+        assert main(["sweep", str(path), *argv, "--no-progress"]) == 2, argv
+        err = capsys.readouterr().err
+        assert word in err and err.count("\n") == 1, err
+    assert (tmp_path / "busy" / "mine.txt").read_text() == "keep"
+    assert not (tmp_path / "o").exists()
+    assert main(["sweep", str(tmp_path / "missing.toml"), "--out", str(tmp_path / "o")]) == 2
+    assert "missing.toml" in capsys.readouterr().err
