@@ -6,6 +6,7 @@ downloaded), which does not carry the editable finder of the source tree.
 """
 
 import json
+import os
 import subprocess
 import sys
 import sysconfig
@@ -35,7 +36,10 @@ def test_regular_install_lists_and_runs_the_shipped_examples(tmp_path):
                            text=True).stdout
     for name in ("conduction_plate", "lame_cylinder", "patch_test", "energy_split_power_law"):
         assert name in cases
+    # the numpy kernels: a fresh install has no numba cache, and compiling it took 30 of this test's 45 s
+    # (what is tested here is the packaging; the numba kernels are the same files either way)
     run = subprocess.run([str(venv / "bin" / "lmesim"), "run", "creep_norton_hoff_p265gh", "--out", "out",
-                          "--no-progress"], cwd=work, capture_output=True, text=True)
+                          "--no-progress"], cwd=work, capture_output=True, text=True,
+                         env=os.environ | {"LMESIM_KERNELS": "numpy"})
     assert run.returncode == 0, run.stderr
     assert json.loads((work / "out" / "summary.json").read_text())["status"] == "completed"

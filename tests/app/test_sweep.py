@@ -105,3 +105,12 @@ def test_dry_run_lists_and_writes_nothing(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "3 variants" in out and "v003  impact_velocity_m_s = -250" in out
     assert not (tmp_path / "out").exists()
+
+
+def test_the_validation_section_tables_and_compares_a_variant(taylor_sweep, tmp_path):
+    from lmesim.app.validate_sweep import _alone, _table
+
+    records = lmesim.sweep(taylor_sweep["path"], taylor_sweep["out"], progress=False)  # read back
+    table = _table(records, ["final_length_mm"])
+    assert len(table) == 2 + 3 and table[2].startswith("| v001 | -150 | completed |")
+    assert "equal bit for bit" in _alone(records, "v001", tmp_path)

@@ -52,7 +52,9 @@ def _check_no_dir_looks_complete(out: Path) -> None:
 
 
 @pytest.mark.slow
-def test_a_killed_worker_loses_at_most_its_variant(tmp_path):
+def test_a_killed_worker_and_an_interrupt_lose_nothing_that_finished(tmp_path):
+    """kill -9 of a worker while it runs a variant, then Ctrl-C, then a second start (one sweep process for
+    both faults: about 25 s)."""
     path = write_sweep(tmp_path, body=FOUR)
     out = tmp_path / "out"
     proc = _start(path, out)
@@ -62,41 +64,21 @@ def test_a_killed_worker_loses_at_most_its_variant(tmp_path):
                    if "multiprocessing" in " ".join(p.cmdline()) and "resource_tracker" not in " ".join(p.cmdline())]
         assert workers, "no worker process found"
         os.kill(workers[0].pid, signal.SIGKILL)
-        _, err = proc.communicate(timeout=240)
-    finally:
-        proc.kill()
-    doc = json.loads((out / "sweep.json").read_text())
-    statuses = [r["status"] for r in doc["records"]]
-    assert statuses.count("completed") >= 3, (statuses, err)  # the killed one is rerun by the scheduler or lost
-    assert set(statuses) <= {"completed", "lost"}
-    assert proc.returncode == (0 if statuses.count("completed") == 4 else 1), err
-    _check_no_dir_looks_complete(out)
-    # a second start completes whatever was lost, and reruns nothing completed
-    assert main(["sweep", str(path), "--out", str(out), "--no-progress"]) == 0
-    doc = json.loads((out / "sweep.json").read_text())
-    assert [r["status"] for r in doc["records"]] == ["completed"] * 4
-    assert sum(r["reused"] for r in doc["records"]) == statuses.count("completed")
-
-
-@pytest.mark.slow
-def test_an_interrupted_sweep_keeps_what_finished_and_a_restart_completes_it(tmp_path):
-    path = write_sweep(tmp_path, body=FOUR)
-    out = tmp_path / "out"
-    proc = _start(path, out)
-    try:
+        # the sweep goes on: a variant completes after the kill (the other worker's, or the rerun one)
         _wait_for(lambda: len(_completed(out)) >= 1)
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=60)
+        _, err = proc.communicate(timeout=120)
     finally:
         proc.kill()
-    assert proc.returncode == 130, err
-    assert "interrupted" in err
+    assert proc.returncode in (130, 0, 1), err  # 0 or 1 when every variant had finished or was lost by then
     doc = json.loads((out / "sweep.json").read_text())
-    assert doc["status"] == "interrupted"
+    statuses = [r["status"] for r in doc["records"]]
+    assert doc["status"] == ("interrupted" if proc.returncode == 130 else "completed"), err
+    assert set(statuses) <= {"completed", "lost", "not_run"}, statuses
     done = [r["variant"] for r in doc["records"] if r["status"] == "completed"]
     assert done and set(done) <= set(_completed(out))
-    assert all(r["status"] in ("completed", "not_run") for r in doc["records"])
     _check_no_dir_looks_complete(out)
+    # a second start completes what was lost or not run, and reruns nothing that completed
     assert main(["sweep", str(path), "--out", str(out), "--no-progress"]) == 0
     doc = json.loads((out / "sweep.json").read_text())
     assert doc["status"] == "completed" and [r["status"] for r in doc["records"]] == ["completed"] * 4

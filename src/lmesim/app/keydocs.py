@@ -56,6 +56,13 @@ def render() -> str:
             out += [f"### [[{array}]]", "", *_table(spec), ""]
         for bc_type, spec in cls.bc_types.items():
             out += [f"### [[bc]] type = \"{bc_type}\"", "", *_table(spec), ""]
+    from lmesim.app.sweep_spec import CLUSTER, DASK, PARAMETER, SWEEP
+
+    out += ["## Sweep files (`lmesim sweep`, docs/sweeps.md)", "",
+            "A sweep file has its own sections; the case keys it varies are the ones above, addressed by key",
+            "paths (docs/cases.md, Overrides).", "", "### [sweep]", "", *_table(SWEEP), "",
+            "### [[parameter]]", "", *_table(PARAMETER), "", "### [dask]", "", *_table(DASK), "",
+            "### [cluster]", "", *_table(CLUSTER), ""]
     return "\n".join(out).rstrip() + "\n"
 
 

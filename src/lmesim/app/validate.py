@@ -269,6 +269,10 @@ def main(argv: list[str] | None = None) -> int:
     from lmesim.app.validate_rfw import rfw_section
 
     rfw = rfw_section(out)
+    log.info("process-window sweeps")
+    from lmesim.app.validate_sweep import sweep_section
+
+    sweeps = sweep_section(out, figdir)
     elapsed = time.perf_counter() - started
     plate = examples["conduction_plate"]["metrics"]
     text = VALIDATION_TEMPLATE.format(
@@ -280,7 +284,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     # sections written by their own scripts (a study too long for make validate) are kept as they are
     kept = [_section(report, heading) for heading in KEPT_SECTIONS]
-    report.write_text("\n".join([text, materials, coupled, contact, locking, rfw, *[k for k in kept if k]]))
+    report.write_text("\n".join([text, materials, coupled, contact, locking, rfw, sweeps, *[k for k in kept if k]]))
     log.info("wrote %s in %.0f s", report, elapsed)
     return 0
 
