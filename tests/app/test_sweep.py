@@ -114,3 +114,13 @@ def test_the_validation_section_tables_and_compares_a_variant(taylor_sweep, tmp_
     table = _table(records, ["final_length_mm"])
     assert len(table) == 2 + 3 and table[2].startswith("| v001 | -150 | completed |")
     assert "equal bit for bit" in _alone(records, "v001", tmp_path)
+
+
+def test_a_variant_of_another_lmesim_version_is_rerun(taylor_sweep):
+    summary_path = taylor_sweep["out"] / "variants" / "v003" / "summary.json"
+    summary = json.loads(summary_path.read_text())
+    summary_path.write_text(json.dumps(summary | {"lmesim_version": "0.0.1"}))
+    again = lmesim.sweep(taylor_sweep["path"], taylor_sweep["out"], progress=False,
+                         overrides={"output.plots": False})  # the dict form; the same value as [sweep] set
+    assert [r["reused"] for r in again] == [True, True, False]
+    assert json.loads(summary_path.read_text())["lmesim_version"] == lmesim.__version__

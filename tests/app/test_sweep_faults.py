@@ -116,6 +116,10 @@ def _param(**keys: str) -> str:
     (_param() + "[dask]\nworkers = -2\n", {}, ["[dask] workers"]),
     (_param() + "[cluster]\nkind = \"slurm\"\n", {}, ["[cluster]", "cores"]),
     (_param() + "[mystery]\n", {}, ["unknown section [mystery]"]),
+    (_param(name='"status"'), {}, ["name 'status'", "reserved"]),
+    (_param(name='"final_length_mm"'), {}, ["name 'final_length_mm'", "column"]),
+    (_param(key='"time.end_s"'), {}, ["varies time.end_s", "[sweep] set or --set also sets"]),
+    (_param(key='"probe[top].point[0]"', values="[1.0]"), {}, ["variant v001 (p = 1)", "probe"]),
 ])
 def test_bad_sweeps_fail_in_one_line_and_write_nothing(tmp_path, capsys, body, sweep_keys, words):
     path = write_sweep(tmp_path, body=body or "\n", **sweep_keys)
@@ -136,7 +140,7 @@ def test_bad_out_and_arguments(tmp_path, capsys):
     for argv, word in ((["--out", str(tmp_path / "file")], "is a file"), (["--out", str(tmp_path / "busy")],
                                                                           "not an lmesim sweep directory"),
                        ([], "needs --out"), (["--out", str(tmp_path / "o"), "--max-variants", "0"], "--max-variants"),
-                       (["--out", str(tmp_path / "o"), "--max-variants", "2"], "more than [sweep] max_variants = 2"),
+                       (["--out", str(tmp_path / "o"), "--max-variants", "2"], "more than --max-variants = 2"),
                        (["--out", str(tmp_path / "o"), "--scheduler", "tcp://127.0.0.1:9"], "no Dask scheduler")):
         if "--scheduler" in argv:
             path = write_sweep(tmp_path, body=_param() + "[dask]\nconnect_timeout_s = 1.0\n")
@@ -147,3 +151,31 @@ def test_bad_out_and_arguments(tmp_path, capsys):
     assert not (tmp_path / "o").exists()
     assert main(["sweep", str(tmp_path / "missing.toml"), "--out", str(tmp_path / "o")]) == 2
     assert "missing.toml" in capsys.readouterr().err
+
+
+def test_verbose_dry_run_of_a_thermomechanical_sweep(tmp_path, capsys):
+    path = write_sweep(tmp_path)
+    assert main(["-v", "sweep", str(path), "--dry-run"]) == 0  # prepare() without a basis logs no summary_info
+    assert "initial.velocity_m_s[1] = -150.0" in capsys.readouterr().out
+
+
+def test_a_failed_variant_has_no_metrics_in_the_table(tmp_path):
+    from lmesim.app.sweep import _record
+    from lmesim.app.sweep_spec import load_sweep
+
+    sweep = load_sweep(write_sweep(tmp_path), validate_cases=False)
+    row = _record(sweep, sweep.variants[0], {"status": "failed", "message": "no convergence",
+                                            "metrics": {"final_length_mm": 31.0}})
+    assert row["final_length_mm"] is None and row["acceptable"] is False and row["message"] == "no convergence"
+    row = _record(sweep, sweep.variants[0], {"status": "completed", "metrics": {"final_length_mm": 31.0,
+                                                                               "max_eq_plastic_strain": 0.5}})
+    assert row["final_length_mm"] == 31.0 and row["acceptable"] is True
+
+
+def test_cluster_refuses_threads_per_worker_above_one(tmp_path, capsys):
+    path = write_sweep(tmp_path, body=_param() + "[dask]\nthreads_per_worker = 2\n[cluster]\nkind = \"slurm\"\n"
+                       "cores = 8\nmemory = \"16GB\"\n")
+    assert main(["sweep", str(path), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert ("threads_per_worker = 2" in err or "dask-jobqueue" in err) and err.count("\n") == 1, err
+    assert not (tmp_path / "o").exists()

@@ -69,7 +69,8 @@ def test_an_override_changes_exactly_the_named_key(assignment, changed, value):
 
 
 def test_a_table_merges_and_a_missing_section_is_created():
-    raw = _set("bc[ram].force_N={values = [1.0, 2.0]}", "checkpoint.every_steps=5")
+    raw = _set("bc[ram].force_N={values = [1.0, 2.0]}", "checkpoint.every_steps=5", "bc[1]={h_W_m2K = 30.0}")
+    assert raw["bc"][1] == {"type": "convection", "h_W_m2K": 30.0}  # an entry of an array of tables merges too
     assert raw["bc"][0]["force_N"] == {"times_s": [0.0, 1.0], "values": [1.0, 2.0]}
     assert raw["checkpoint"] == {"every_steps": 5}
     assert _set("material.poisson=0.3")["material"]["poisson"] == 0.3  # a new key: the validation judges it

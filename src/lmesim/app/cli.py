@@ -206,7 +206,7 @@ def _sweep(args: argparse.Namespace) -> int:
         return EXIT_INPUT
     if args.dry_run:
         sweep = records.sweep
-        _write_out(f"{sweep.name}: {len(records)} variants of {sweep.case_path} ({sweep.combine})\n")
+        _write_out(f"{sweep.name}: {len(records)} variants of {sweep.case_path.resolve()} ({sweep.combine})\n")
         for row in records:
             values = "  ".join(f"{p.name} = {format_value(row[p.name])}" for p in sweep.parameters)
             _write_out(f"  {row['variant']}  {values}\n")

@@ -206,7 +206,8 @@ def prepare(case: Case, build_basis: bool = True) -> Analysis:
     with record_kernels(analysis.kernels_used):
         analysis.check()
         analysis.prepare(build_basis)
-    if log.isEnabledFor(logging.DEBUG):  # summary_info is not free (the coupled one probes for PARDISO)
+    # summary_info is not free (the coupled one probes for PARDISO), and needs the basis
+    if build_basis and log.isEnabledFor(logging.DEBUG):
         log.debug("%s: %s; prepared in %.3f s (%s)", case.name, analysis.describe(), time.perf_counter() - started,
                   ", ".join(f"{k} = {v}" for k, v in analysis.summary_info().items()))
     return analysis

@@ -13,6 +13,7 @@ Ctrl-C or SIGTERM cancels the remaining variants and writes the tables of what f
 
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
 import os
@@ -27,8 +28,9 @@ from typing import Any
 from lmesim import __version__
 from lmesim.app.sweep_spec import Sweep, Variant, load_sweep
 from lmesim.core.errors import InputError
+from lmesim.io.case import toml_value
 from lmesim.io.checkpoint import case_hash
-from lmesim.io.keypaths import Override
+from lmesim.io.keypaths import Override, normalise_overrides
 from lmesim.io.sweep_results import check_sweep_dir, open_sweep_dir, read_summary, write_tables
 
 log = logging.getLogger(__name__)
@@ -85,7 +87,7 @@ def run_variant(case_path: str, out: str, overrides: list[Override], threads: in
         return {"status": "error", "message": f"{type(exc).__name__}: {exc}",
                 "wall_time_s": time.perf_counter() - started}
     keep = ("status", "message", "wall_time_s", "steps", "metrics", "case_hash", "warnings", "end_time_s",
-            "last_time_s")
+            "last_time_s", "lmesim_version")
     # what summary.json holds: plain numbers (no numpy scalars), NaN as None
     return json.loads(json.dumps({k: summary.get(k) for k in keep}, default=_number)) | {"worker_pid": os.getpid()}
 
@@ -102,9 +104,9 @@ def _record(sweep: Sweep, variant: Variant, result: dict[str, Any], reused: bool
     wanted = sweep.metrics or [k for k, v in metrics.items() if isinstance(v, int | float)]
     row: dict[str, Any] = {"variant": variant.name, **variant.values, "status": result.get("status", "error"),
                            "wall_time_s": result.get("wall_time_s"), "steps": result.get("steps")}
-    for name in wanted:
-        row[name] = metrics.get(name)
     completed = row["status"] == "completed"
+    for name in wanted:  # a run that did not complete has no results, only what its run directory kept
+        row[name] = metrics.get(name) if completed else None
     row["acceptable"] = sweep.acceptable(metrics) if completed else (False if sweep.constraints else None)
     row["reused"] = reused
     row["message"] = result.get("message") or ""
@@ -125,24 +127,26 @@ def _document(sweep: Sweep, rows: list[dict[str, Any]], status: str, wall_s: flo
     counts: dict[str, int] = {}
     for row in rows:
         counts[row["status"]] = counts.get(row["status"], 0) + 1
-    missing = [c.metric for c in sweep.constraints
-               if not any(c.metric in row and row[c.metric] is not None for row in rows)]
+    done = [row for row in rows if row["status"] == "completed"]
+    missing = [m for m in dict.fromkeys([*sweep.metrics, *(c.metric for c in sweep.constraints)])
+               if done and not any(row.get(m) is not None for row in done)]
     return {"sweep": sweep.name, "status": status, "sweep_file": str(sweep.path.resolve()),
             "case_file": str(sweep.case_path.resolve()), "lmesim_version": __version__, "where": where,
             "wall_time_s": round(wall_s, 3), "combine": sweep.combine, "variants_total": len(rows),
             "counts": counts, "acceptable": sum(1 for r in rows if r.get("acceptable") is True),
-            "set": [f"{ov.path} = {ov.value!r}" for ov in sweep.common],
+            "set": [f"{ov.path} = {toml_value(ov.value)}" for ov in sweep.common],
             "parameters": [{"name": p.name, "keys": list(p.keys), "mode": p.mode, "unit": p.unit,
                             "factor": p.factor, "values": list(p.shown)} for p in sweep.parameters],
             "metrics": sweep.metrics, "constraints": [c.text for c in sweep.constraints],
-            "warnings": [f"constraint {m!r}: no run reports that metric" for m in missing],
+            "warnings": [f"metric {m!r}: no completed run reports it (its name misspelt?)" for m in missing],
             "records": rows}
 
 
 def _earlier(root: Path, variant: Variant, digest: str) -> dict[str, Any] | None:
     """The summary of a variant that an earlier start completed with the same case, else None."""
     summary = read_summary(root / "variants" / variant.name)
-    if summary and summary.get("status") == "completed" and summary.get("case_hash") == digest:
+    if (summary and summary.get("status") == "completed" and summary.get("case_hash") == digest
+            and summary.get("lmesim_version") == __version__):  # another version may give other numbers
         return summary
     return None
 
@@ -176,7 +180,8 @@ def run_sweep(path: str | Path, out: str | Path | None, scheduler: str | None = 
     scheduler : address of a running Dask scheduler (``--scheduler``), instead of a LocalCluster
     dry_run : validate and list the variants (records with status ``planned``), write nothing
     max_variants : a limit replacing ``[sweep] max_variants``
-    overrides : ``PATH=VALUE`` settings of the base case for every variant (``--set``), after ``[sweep] set``
+    overrides : settings of the base case for every variant, after ``[sweep] set``: ``PATH=VALUE`` strings
+        (``--set``) or ``{key path: value}``, as ``run_case`` takes them
 
     Raises
     ------
@@ -184,10 +189,13 @@ def run_sweep(path: str | Path, out: str | Path | None, scheduler: str | None = 
         a bad sweep file, variant, ``out`` or scheduler: one line, nothing written.
     """
     root = check_sweep_dir(out) if not dry_run or out is not None else None
-    sweep = load_sweep(path, max_variants, extra_set=overrides)
+    extra = [f"{ov.path}={toml_value(ov.value)}" if not ov.label.startswith("--set ") else ov.label[6:]
+             for ov in normalise_overrides(overrides)]
+    sweep = load_sweep(path, max_variants, extra_set=extra)
     if dry_run:
         rows = [{"variant": v.name, **v.values, "status": "planned",
-                 "overrides": "; ".join(f"{ov.path} = {ov.value!r}" for ov in v.overrides)} for v in sweep.variants]
+                 "overrides": "; ".join(f"{ov.path} = {toml_value(ov.value)}" for ov in v.overrides)}
+                for v in sweep.variants]
         return SweepRecords(rows, "planned", None, sweep)
     assert root is not None
     digests = {v.name: case_hash(v.case) for v in sweep.variants}
@@ -249,7 +257,8 @@ def _submit_and_collect(sweep: Sweep, todo: list[Variant], root: Path, workers: 
     client = workers.client
     futures = {}
     for v in todo:
-        key = f"lmesim-{sweep.name}-{v.name}-{digests[v.name][:12]}"
+        where = hashlib.sha256(str((root / "variants" / v.name).resolve()).encode()).hexdigest()[:8]
+        key = f"lmesim-{sweep.name}-{v.name}-{digests[v.name][:12]}-{where}"  # two sweeps on one scheduler differ
         fut = client.submit(run_variant, str(sweep.case_path.resolve()), str((root / "variants" / v.name).resolve()),
                             v.overrides, workers.threads, key=key, pure=False)
         futures[fut] = v

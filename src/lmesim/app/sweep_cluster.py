@@ -73,26 +73,36 @@ def connect(dask: dict[str, Any], cluster: dict[str, Any] | None, scheduler: str
     threads = int(dask["threads_per_worker"])
     timeout = float(dask["connect_timeout_s"])
     address = scheduler or dask["scheduler"]
+    named = f"--scheduler {address}" if scheduler else f"[dask] scheduler = {address!r}"
     logging.getLogger("distributed").setLevel(logging.ERROR)
     if address:
         try:
             client = distributed.Client(address, timeout=timeout)
         except (OSError, TimeoutError, ValueError) as exc:
-            raise InputError(f"--scheduler {address}: no Dask scheduler answers there within {timeout:g} s "
+            raise InputError(f"{named}: no Dask scheduler answers there within {timeout:g} s "
                              f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else 'no answer'})"
                              ) from None
         try:
+            try:
+                client.wait_for_workers(1, timeout=timeout)
+            except (TimeoutError, OSError):
+                raise InputError(f"{named}: the scheduler has no worker after {timeout:g} s (start workers with "
+                                 f"dask worker {address})") from None
             n = len(client.scheduler_info().get("workers", {}))
             yield Workers(client, f"the scheduler at {address} ({n} workers now)", threads)
         finally:
             client.close()
         return
     if cluster is not None:
+        if threads != 1:  # dask-jobqueue gives each worker cores / processes task threads: T runs of T threads
+            raise InputError(f"[cluster] runs one thread per variant: [dask] threads_per_worker = {threads} "
+                             "must be 1 there")
         with _jobqueue(cluster, threads) as (client, where):
             yield Workers(client, where, threads)
         return
     n = local_workers(int(dask["workers"]), threads, to_run)
-    local = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+    # ":0": its HTTP server on a free port (with None it still takes 8787, and warns when another sweep has it)
+    local = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                                      silence_logs=logging.ERROR, env=thread_environment(threads))
     try:
         client = distributed.Client(local, timeout=timeout)
@@ -115,7 +125,7 @@ def _jobqueue(cluster: dict[str, Any], threads: int) -> Iterator[tuple[Any, str]
     except ImportError:
         raise InputError("[cluster] needs dask-jobqueue: pip install 'lmesim[cluster]'") from None
     distributed = _distributed()
-    processes = cluster["processes"] or max(1, cluster["cores"] // threads)
+    processes = cluster["processes"] or cluster["cores"]
     kwargs: dict[str, Any] = {"cores": cluster["cores"], "memory": cluster["memory"], "processes": processes,
                               "job_extra_directives": list(cluster["job_directives"]),
                               "job_script_prologue": [*(f"export {k}={v}" for k, v in

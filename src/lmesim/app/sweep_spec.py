@@ -116,8 +116,9 @@ DASK = {
                    "run)", lambda v: None if v >= 0 else "must be >= 0"),
     "threads_per_worker": Key(int, 1, "threads of each worker's run (numba, MKL and OpenMP threads are set to it, "
                               "so that workers do not oversubscribe the cores)", positive),
-    "connect_timeout_s": Key(float, 10.0, "seconds to wait for the scheduler or the workers before the sweep is "
-                             "refused", positive),
+    "connect_timeout_s": Key(float, 10.0, "seconds to wait for a scheduler to answer, and for a running scheduler "
+                             "to have a worker, before the sweep is refused (batch jobs may wait in their queue "
+                             "longer)", positive),
 }
 
 #: dask-jobqueue cluster classes by [cluster] kind
@@ -139,6 +140,15 @@ CLUSTER = {
     "prologue": Key(list, [], "shell lines run before each worker starts (e.g. \"source ~/lmesim/.venv/bin/"
                     "activate\")", _strings),
 }
+
+#: the sweep.csv columns a parameter may not be named after
+RESERVED_NAMES = ("variant", "status", "wall_time_s", "steps", "acceptable", "reused", "message", "run_dir")
+
+
+def _canonical(path: str) -> str:
+    """A key path without spaces or quotes around names, to compare two spellings of one path."""
+    return re.sub(r'\["([^"\]]*)"\]', r"[\1]", path.replace(" ", ""))
+
 
 _CONSTRAINT = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_:.\-]*)\s*(<=|>=|<|>)\s*(\S+)\s*$")
 _OPS: dict[str, Callable[[float, float], bool]] = {"<": operator.lt, "<=": operator.le, ">": operator.gt,
@@ -304,7 +314,8 @@ def _parameter(table: Any, i: int, src: str, base: dict[str, Any]) -> Parameter:
     return Parameter(p["name"], keys, mode, tuple(shown), p["unit"], p["factor"])
 
 
-def _combinations(params: list[Parameter], combine: str, src: str, limit: int) -> list[tuple[Any, ...]]:
+def _combinations(params: list[Parameter], combine: str, src: str, limit: int,
+                  limit_name: str) -> list[tuple[Any, ...]]:
     if combine == "list":
         sizes = {len(p.shown) for p in params}
         if len(sizes) > 1:
@@ -314,7 +325,7 @@ def _combinations(params: list[Parameter], combine: str, src: str, limit: int) -
     else:
         count = math.prod(len(p.shown) for p in params)
     if count > limit:
-        raise CaseError(f"{src}: the sweep has {count} variants, more than [sweep] max_variants = {limit} (raise it "
+        raise CaseError(f"{src}: the sweep has {count} variants, more than {limit_name} = {limit} (raise it "
                         "if that many runs are meant)")
     if combine == "list":
         return list(zip(*(p.shown for p in params), strict=True))
@@ -351,7 +362,8 @@ def load_sweep(path: str | Path, max_variants: int | None = None, validate_cases
     sweep = validate_table(raw["sweep"], SWEEP, "[sweep]", src)
     limit = sweep["max_variants"] if max_variants is None else max_variants
     candidate = path.parent / sweep["case"]
-    case_path = candidate if candidate.is_file() else resolve(sweep["case"])
+    named = "/" not in sweep["case"] and not sweep["case"].endswith(".toml")
+    case_path = (candidate if candidate.is_file() or not named else resolve(sweep["case"])).resolve()
     if not case_path.is_file():
         raise CaseError(f"{src}: [sweep] case = {sweep['case']!r}: no such case file (relative to the sweep file) or "
                         "shipped example")
@@ -366,6 +378,7 @@ def load_sweep(path: str | Path, max_variants: int | None = None, validate_cases
             raise CaseError(f"{src}: [sweep] set[{i}]: {str(exc).removeprefix('--set ')}") from None
         common.append(Override(ov.path, ov.value, f"[sweep] set[{i}] {ov.path}"))
     common += [parse_assignment(text) for text in (extra_set or [])]
+    common_paths = {_canonical(ov.path) for ov in common}
     arrays = raw.get("parameter", [])
     if not isinstance(arrays, list) or not all(isinstance(t, dict) for t in arrays):
         raise CaseError(f"{src}: parameter must be an array of tables, written [[parameter]]")
@@ -376,12 +389,21 @@ def load_sweep(path: str | Path, max_variants: int | None = None, validate_cases
     names = [p.name for p in params]
     if len(set(names)) != len(names):
         raise CaseError(f"{src}: [[parameter]] name {next(n for n in names if names.count(n) > 1)!r} is used twice")
+    for p in params:
+        if p.name in RESERVED_NAMES or p.name in sweep["metrics"]:
+            raise CaseError(f"{src}: [[parameter]] name {p.name!r} is a column of sweep.csv already (reserved: "
+                            f"{', '.join(RESERVED_NAMES)}, and the metrics): choose another name")
+        for key in p.keys:
+            if _canonical(key) in common_paths:
+                raise CaseError(f"{src}: [[parameter]] {p.name!r} varies {key}, which [sweep] set or --set also sets: "
+                                "give it one way")
     keys = [k for p in params for k in p.keys]
     if len(set(keys)) != len(keys):
         raise CaseError(f"{src}: the key path {next(k for k in keys if keys.count(k) > 1)!r} is varied by two "
                         "parameters")
     constraints = [_constraint(t, src, i) for i, t in enumerate(sweep["constraints"])]
-    combos = _combinations(params, sweep["combine"], src, limit)
+    combos = _combinations(params, sweep["combine"], src, limit,
+                           "[sweep] max_variants" if max_variants is None else "--max-variants")
     width = max(3, len(str(len(combos))))
     variants = []
     for k, combo in enumerate(combos):
@@ -403,5 +425,6 @@ def load_sweep(path: str | Path, max_variants: int | None = None, validate_cases
                 variant.case = load_case(case_path, variant.overrides)
                 prepare(variant.case, build_basis=False)
             except InputError as exc:
-                raise CaseError(f"{src}: variant {variant.name}: {exc}") from None
+                values = ", ".join(f"{k} = {format_value(v)}" for k, v in variant.values.items())
+                raise CaseError(f"{src}: variant {variant.name} ({values}): {exc}") from None
     return out

@@ -266,8 +266,9 @@ def apply_overrides(raw: dict[str, Any], overrides: Sequence[Override]) -> dict[
                 raise OverrideError(f"{ov.label}: {last!r} is an array of tables ([[{last}]]): set a key of one "
                                     f"entry ({last}[NAME].KEY=VALUE or {last}[0].KEY=VALUE)")
             raise OverrideError(f"{ov.label}: {last!r} is a section: set one of its keys ({last}.KEY=VALUE)")
-        if isinstance(ov.value, dict) and isinstance(at, str) and isinstance(node.get(at), dict):
-            _merge(node[at], ov.value)
+        existing = node.get(at) if isinstance(at, str) else node[at]
+        if isinstance(ov.value, dict) and isinstance(existing, dict):  # a section, a table, a [[bc]] entry
+            _merge(existing, ov.value)
         else:
             node[at] = copy.deepcopy(ov.value)
     return raw

@@ -1,6 +1,6 @@
 """A sweep's directory: ``sweep.json``, ``sweep.csv``, ``plots/`` and one run directory per variant.
 
-Layout (docs/outputs.md, "Sweeps")::
+Layout (docs/outputs.md, "Sweep directories")::
 
     DIR/.lmesim-sweep        marks the folder as a sweep directory (reusable by a later start)
     DIR/sweep.toml           the sweep file as given
