@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from lmesim import __version__
-from lmesim.app.sweep_spec import Sweep, Variant, load_sweep
+from lmesim.app.sweep_spec import RESERVED_NAMES, Sweep, Variant, load_sweep
 from lmesim.core.errors import InputError
 from lmesim.io.case import toml_value
 from lmesim.io.checkpoint import case_hash
@@ -101,7 +101,8 @@ def _number(value: Any) -> Any:
 def _record(sweep: Sweep, variant: Variant, result: dict[str, Any], reused: bool = False) -> dict[str, Any]:
     """The record (sweep.csv row) of a variant from its run's summary or worker result."""
     metrics = result.get("metrics") or {}
-    wanted = sweep.metrics or [k for k, v in metrics.items() if isinstance(v, int | float)]
+    taken = {p.name for p in sweep.parameters} | set(RESERVED_NAMES)  # a metric never overwrites them
+    wanted = sweep.metrics or [k for k, v in metrics.items() if isinstance(v, int | float) and k not in taken]
     row: dict[str, Any] = {"variant": variant.name, **variant.values, "status": result.get("status", "error"),
                            "wall_time_s": result.get("wall_time_s"), "steps": result.get("steps")}
     completed = row["status"] == "completed"

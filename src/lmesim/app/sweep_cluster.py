@@ -93,10 +93,7 @@ def connect(dask: dict[str, Any], cluster: dict[str, Any] | None, scheduler: str
         finally:
             client.close()
         return
-    if cluster is not None:
-        if threads != 1:  # dask-jobqueue gives each worker cores / processes task threads: T runs of T threads
-            raise InputError(f"[cluster] runs one thread per variant: [dask] threads_per_worker = {threads} "
-                             "must be 1 there")
+    if cluster is not None:  # threads_per_worker is 1 (load_sweep): dask-jobqueue gives a worker cores/processes
         with _jobqueue(cluster, threads) as (client, where):
             yield Workers(client, where, threads)
         return

@@ -131,7 +131,7 @@ CLUSTER = {
     "jobs": Key(int, 1, "batch jobs to submit (each runs processes workers)", positive),
     "cores": Key(int, REQUIRED, "cores per job", positive),
     "memory": Key(str, REQUIRED, "memory per job, as the batch system takes it (e.g. \"16GB\")"),
-    "processes": Key(int, 0, "workers per job (0: cores over [dask] threads_per_worker)",
+    "processes": Key(int, 0, "workers per job, each running one variant on one thread (0: one per core)",
                      lambda v: None if v >= 0 else "must be >= 0"),
     "walltime": Key(str, "", "wall-time limit of a job (e.g. \"02:00:00\"; empty: the queue's default)"),
     "queue": Key(str, "", "queue or partition (empty: the default)"),
@@ -415,6 +415,9 @@ def load_sweep(path: str | Path, max_variants: int | None = None, validate_cases
     cluster = validate_table(raw["cluster"], CLUSTER, "[cluster]", src) if "cluster" in raw else None
     if cluster is not None and dask["scheduler"]:
         raise CaseError(f"{src}: [dask] scheduler and [cluster] both say where to run: give one")
+    if cluster is not None and dask["threads_per_worker"] != 1:  # dask-jobqueue: cores / processes task threads
+        raise CaseError(f"{src}: [cluster] runs one thread per variant: [dask] threads_per_worker = "
+                        f"{dask['threads_per_worker']} must be 1 there")
     out = Sweep(path, sweep["name"], sweep["description"], case_path, sweep["combine"], common, params,
                 list(sweep["metrics"]), constraints, variants, dask, cluster, raw)
     if validate_cases:
