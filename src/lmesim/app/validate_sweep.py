@@ -70,6 +70,18 @@ def _table(records: Any, columns: list[str]) -> list[str]:
     return lines
 
 
+def _verdicts(records: Any) -> str:
+    """Which completed variants each constraint refuses (what closes the window)."""
+    done = [r for r in records if r["status"] == "completed"]
+    parts = []
+    for c in records.sweep.constraints:
+        refused = [r["variant"] for r in done if c.holds(r) is False]
+        parts.append(f"`{c.text}` refuses {', '.join(refused) if refused else 'none'}")
+    accepted = [r["variant"] for r in done if r.get("acceptable") is True]
+    return (f"{len(accepted)} of {len(records)} variants are acceptable"
+            + (f" ({', '.join(accepted)})" if accepted else "") + "; " + "; ".join(parts) + ".")
+
+
 def sweep_section(out: Path, figdir: Path) -> str:
     """The report's section: both shipped sweeps at full size, their tables and plots."""
     taylor, taylor_s = _run("taylor_velocity", out)
@@ -95,7 +107,7 @@ def sweep_section(out: Path, figdir: Path) -> str:
              + ", ".join(f"`{c.text}`" for c in rfw.sweep.constraints) + ".", "",
              *_table(rfw, ["upset_mm", "peak_temperature_K", "haz_width_mm:mid", "max_t85_s",
                            "frictional_energy_J", "energy_relative_residual"]),
-             "", _alone(rfw, "v005", out), "",
+             "", _verdicts(rfw), "", _alone(rfw, "v005", out), "",
              "![Process window](figures/sweep_rfw_process_window.png)", "",
              "![Upset over the window](figures/sweep_rfw_upset.png)", "",
              "![Peak temperature over the window](figures/sweep_rfw_peak_temperature.png)", ""]

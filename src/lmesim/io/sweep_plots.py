@@ -177,6 +177,11 @@ def _bounds(constraints: list[dict], metric: str) -> list[tuple[float, str]]:
             for c in constraints if c.get("metric") == metric and math.isfinite(_number(c.get("bound")))]
 
 
+def _holds(op: str, values: np.ndarray, bound: float) -> np.ndarray:
+    """Where ``values op bound`` holds (op one of <, <=, >, >=)."""
+    return {"<": values < bound, "<=": values <= bound, ">": values > bound}.get(op, values >= bound)
+
+
 def _metrics_vs(parameters: list[dict], k: int, records: list[dict], metrics: list[str], constraints: list[dict],
                 combine: str, folder: Path, used: set[str]) -> Path | None:
     """``metrics_vs_<parameter k>.png``; None when no metric has a value."""
@@ -304,6 +309,11 @@ def _grid_maps(parameters: list[dict], records: list[dict], metrics: list[str], 
             values = table(str(c.get("metric")))
             finite = values[np.isfinite(values)]
             if min(values.shape) < 2 or finite.size < 3 or not finite.min() < bound < finite.max():
+                if finite.size:  # no boundary inside the grid: say whether it holds everywhere or nowhere
+                    held = _holds(str(c.get("op")), finite, bound)
+                    verdict = "held by every run" if held.all() else "held by no run" if not held.any() else ""
+                    if verdict:
+                        handles.append(Line2D([], [], color="none", label=f"{text}: {verdict}"))
                 continue
             colour = f"C{n % 10}"
             lines = ax.contour(xc, yc, np.ma.masked_invalid(values), levels=[bound], colors=[colour], linewidths=2.0)
@@ -311,7 +321,8 @@ def _grid_maps(parameters: list[dict], records: list[dict], metrics: list[str], 
             handles.append(Line2D([], [], color=colour, linewidth=2.0, label=text))
     ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     _grid_axes(ax, parameters, axes)
-    ax.set_title("process window", fontsize=10)
+    ok = int(np.nansum(accepted == 1.0))
+    ax.set_title(f"process window: {ok} of {int(np.isfinite(accepted).sum())} completed runs acceptable", fontsize=10)
     out.append(_save(fig, folder, "process_window", used))
     return out
 
