@@ -124,3 +124,31 @@ def test_a_variant_of_another_lmesim_version_is_rerun(taylor_sweep):
                          overrides={"output.plots": False})  # the dict form; the same value as [sweep] set
     assert [r["reused"] for r in again] == [True, True, False]
     assert json.loads(summary_path.read_text())["lmesim_version"] == lmesim.__version__
+
+
+def test_the_copy_of_the_sweep_file_reruns_from_anywhere(taylor_sweep, tmp_path, capsys):
+    copy = taylor_sweep["out"] / "sweep.toml"
+    assert str(TAYLOR) in copy.read_text()  # the case path made absolute
+    assert main(["sweep", str(copy), "--dry-run"]) == 0
+    assert "3 variants" in capsys.readouterr().out
+
+
+def test_a_plot_not_drawn_again_is_removed(taylor_sweep):
+    plots = taylor_sweep["out"] / "plots"
+    stale = plots / "window_old_metric.png"
+    stale.write_bytes(b"old")
+    mine = plots / "notes.txt"
+    mine.write_text("keep")
+    lmesim.sweep(taylor_sweep["path"], taylor_sweep["out"], progress=False)
+    assert not stale.exists() and mine.read_text() == "keep"
+    assert (plots / "metrics_vs_impact_velocity_m_s.png").is_file()
+
+
+def test_an_integer_and_a_float_give_one_case_hash():
+    from lmesim.app.runner import check_case
+    from lmesim.io.checkpoint import case_hash
+
+    assert case_hash(check_case(TAYLOR, ["initial.velocity_m_s[1]=-175"])) == \
+        case_hash(check_case(TAYLOR, ["initial.velocity_m_s[1]=-175.0"]))
+    assert case_hash(check_case(TAYLOR, ["initial.velocity_m_s[1]=-175"])) != \
+        case_hash(check_case(TAYLOR, ["initial.velocity_m_s[1]=-175.5"]))

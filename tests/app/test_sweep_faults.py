@@ -63,9 +63,11 @@ def test_a_killed_worker_and_an_interrupt_lose_nothing_that_finished(tmp_path):
         workers = [p for p in psutil.Process(proc.pid).children(recursive=True)
                    if "multiprocessing" in " ".join(p.cmdline()) and "resource_tracker" not in " ".join(p.cmdline())]
         assert workers, "no worker process found"
+        _wait_for(lambda: len(_completed(out)) >= 1)  # a finished variant whose result a dead worker held
+        finished = {d: (out / "variants" / d / "summary.json").stat().st_mtime_ns for d in _completed(out)}
         os.kill(workers[0].pid, signal.SIGKILL)
         # the sweep goes on: a variant completes after the kill (the other worker's, or the rerun one)
-        _wait_for(lambda: len(_completed(out)) >= 1)
+        _wait_for(lambda: len(_completed(out)) > len(finished))
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=120)
     finally:
@@ -78,6 +80,8 @@ def test_a_killed_worker_and_an_interrupt_lose_nothing_that_finished(tmp_path):
     done = [r["variant"] for r in doc["records"] if r["status"] == "completed"]
     assert done and set(done) <= set(_completed(out))
     _check_no_dir_looks_complete(out)
+    for d, mtime in finished.items():  # a variant finished before the kill is not run again
+        assert (out / "variants" / d / "summary.json").stat().st_mtime_ns == mtime, d
     # a second start completes what was lost or not run, and reruns nothing that completed
     assert main(["sweep", str(path), "--out", str(out), "--no-progress"]) == 0
     doc = json.loads((out / "sweep.json").read_text())
@@ -98,7 +102,7 @@ def _param(**keys: str) -> str:
     (_param(values="[]"), {}, ["values", "must not be empty"]),
     (_param(values='["fast"]'), {}, ["variant v001", "must be"]),
     (_param(values="[nan]"), {}, ["[[parameter]] #1 values", "finite"]),
-    (_param(values=None, range="{start = 1.0, stop = 2.0, count = 2000}"), {}, ["2000 variants", "max_variants"]),
+    (_param(values=None, range="{start = 1.0, stop = 2.0, count = 2000}"), {}, ["range count = 2000", "max_variants"]),
     (_param(values=None, range="{start = 1.0, stop = 2.0}"), {}, ["range", "count"]),
     (_param(values=None, scale="[1.0, 2.0]", key='"time.dt_min_s"'), {}, ["time.dt_min_s is not in the case file"]),
     (_param(values=None), {}, ["exactly one of values, range or scale"]),
@@ -117,6 +121,15 @@ def _param(**keys: str) -> str:
     (_param() + "[cluster]\nkind = \"slurm\"\n", {}, ["[cluster]", "cores"]),
     (_param() + "[mystery]\n", {}, ["unknown section [mystery]"]),
     (_param(name='"status"'), {}, ["name 'status'", "reserved"]),
+    (_param() + "[[parameter]]\nname = \"q\"\nkey = \"initial.velocity_m_s[-1]\"\nvalues = [1.0]\n", {},
+     ["parameter 'p' and parameter 'q' both set", "one key only"]),
+    (_param() + "[[parameter]]\nname = \"q\"\nkey = \"initial.velocity_m_s\"\nvalues = [[0.0, 1.0]]\n", {},
+     ["parameter 'p' and parameter 'q' both set"]),
+    (_param(key='"bc[0].z_m"') + "[[parameter]]\nname = \"q\"\nkey = \"bc[0]\"\nvalues = [{z_m = 0.0}]\n", {},
+     ["both set bc[0].z_m and bc[0]"]),
+    (_param(values=None, range="{start = 1.0, stop = 2.0, count = 100000000}"), {},
+     ["range count = 100000000", "max_variants = 1000"]),
+    (_param(), {"case": '"nope"'}, ["[sweep] case = 'nope'", "no such case file"]),
     (_param(name='"final_length_mm"'), {}, ["name 'final_length_mm'", "column"]),
     (_param(key='"time.end_s"'), {}, ["varies time.end_s", "[sweep] set or --set also sets"]),
     (_param(key='"probe[top].point[0]"', values="[1.0]"), {}, ["variant v001 (p = 1)", "probe"]),
@@ -135,6 +148,9 @@ def test_bad_sweeps_fail_in_one_line_and_write_nothing(tmp_path, capsys, body, s
 def test_bad_out_and_arguments(tmp_path, capsys):
     path = write_sweep(tmp_path)
     (tmp_path / "file").write_text("x")
+    assert main(["sweep", str(path), "--out", str(tmp_path / "file" / "sub"), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "is a file, not a directory" in err and err.count("\n") == 1, err
     (tmp_path / "busy").mkdir()
     (tmp_path / "busy" / "mine.txt").write_text("keep")
     for argv, word in ((["--out", str(tmp_path / "file")], "is a file"), (["--out", str(tmp_path / "busy")],

@@ -216,8 +216,9 @@ def _sweep(args: argparse.Namespace) -> int:
     statuses = [r["status"] for r in records]
     done = statuses.count("completed")
     accepted = sum(1 for r in records if r.get("acceptable") is True)
+    written = f" -> {args.out}" if records.out is not None and records.out.is_dir() else "; nothing written"
     line = (f"{records.sweep.name}: {done} of {len(records)} variants completed"
-            + (f", {accepted} acceptable" if records.sweep.constraints else "") + f" -> {args.out}\n")
+            + (f", {accepted} acceptable" if records.sweep.constraints else "") + f"{written}\n")
     if records.status == "interrupted":
         _write_err(f"lmesim: sweep interrupted: {line}")
         return EXIT_INTERRUPTED

@@ -17,6 +17,7 @@ import hashlib
 import json
 import logging
 import os
+import re
 import signal
 import threading
 import time
@@ -31,7 +32,8 @@ from lmesim.core.errors import InputError
 from lmesim.io.case import toml_value
 from lmesim.io.checkpoint import case_hash
 from lmesim.io.keypaths import Override, normalise_overrides
-from lmesim.io.sweep_results import check_sweep_dir, open_sweep_dir, read_summary, write_tables
+from lmesim.io.results import OutputError
+from lmesim.io.sweep_results import check_sweep_dir, open_sweep_dir, read_summary, remove_plots, write_tables
 
 log = logging.getLogger(__name__)
 
@@ -82,10 +84,10 @@ def run_variant(case_path: str, out: str, overrides: list[Override], threads: in
 
         summary = run_case(case_path, out, overrides, progress=False)
     except InputError as exc:
-        return {"status": "invalid", "message": str(exc), "wall_time_s": time.perf_counter() - started}
+        return {"status": "invalid", "message": str(exc), "wall_time_s": round(time.perf_counter() - started, 3)}
     except Exception as exc:  # noqa: BLE001 - a variant's own failure must not stop the sweep
         return {"status": "error", "message": f"{type(exc).__name__}: {exc}",
-                "wall_time_s": time.perf_counter() - started}
+                "wall_time_s": round(time.perf_counter() - started, 3)}
     keep = ("status", "message", "wall_time_s", "steps", "metrics", "case_hash", "warnings", "end_time_s",
             "last_time_s", "lmesim_version")
     # what summary.json holds: plain numbers (no numpy scalars), NaN as None
@@ -209,19 +211,19 @@ def run_sweep(path: str | Path, out: str | Path | None, scheduler: str | None = 
     started = time.perf_counter()
     from lmesim.app.sweep_cluster import connect
 
-    status = "completed"
+    status, where = "completed", ""
     with _sigterm_as_interrupt():
         try:
             if not todo:
-                open_sweep_dir(root, sweep.path.read_text())
                 where = "nothing to run: every variant completed earlier"
+                _open(root, sweep)
                 log.info("%s: %s", sweep.name, where)
             else:
                 with connect(sweep.dask, sweep.cluster, scheduler, len(todo)) as workers:
                     where = workers.where
-                    open_sweep_dir(root, sweep.path.read_text())
-                    log.info("%s: %d variants to run (%d completed earlier) on %s", sweep.name, len(todo),
-                             len(sweep.variants) - len(todo), where)
+                    _open(root, sweep)
+                    log.info("%s: %d variant%s to run (%d completed earlier) on %s", sweep.name, len(todo),
+                             "s" * (len(todo) > 1), len(sweep.variants) - len(todo), where)
                     _write(root, sweep, rows, "running", started, where)
                     _submit_and_collect(sweep, todo, root, workers, rows, digests, progress,
                                         lambda: _write(root, sweep, rows, "running", started, where))
@@ -229,18 +231,40 @@ def run_sweep(path: str | Path, out: str | Path | None, scheduler: str | None = 
             status = "interrupted"
             log.warning("%s: %s: the variants not finished are recorded as not_run", sweep.name,
                         str(exc) or "interrupted")
-            where = locals().get("where", "")
-    if status == "interrupted" and root.is_dir():  # variants that finished while the workers were stopped
-        for v in sweep.variants:
-            earlier = _earlier(root, v, digests[v.name]) if rows[v.name]["status"] == "not_run" else None
-            if earlier:
-                rows[v.name] = _record(sweep, v, earlier)
-    records = list(rows.values())
-    if root.is_dir():
-        _write(root, sweep, rows, status, started, where)
-        if status == "completed":
-            _plots(sweep, records, root)
+        if status == "interrupted" and root.is_dir():  # variants that finished while the workers were stopped
+            for v in sweep.variants:
+                earlier = _earlier(root, v, digests[v.name]) if rows[v.name]["status"] == "not_run" else None
+                if earlier:
+                    rows[v.name] = _record(sweep, v, earlier)
+        records = list(rows.values())
+        if root.is_dir():
+            try:
+                if status == "completed":
+                    _write(root, sweep, rows, "drawing plots", started, where)
+                    _plots(sweep, records, root)
+            except KeyboardInterrupt as exc:  # the tables are whole; the next start draws the plots
+                status = "interrupted"
+                log.warning("%s: %s while drawing the plots", sweep.name, str(exc) or "interrupted")
+            _write(root, sweep, rows, status, started, where)
     return SweepRecords(records, status, root, sweep)
+
+
+def _open(root: Path, sweep: Sweep) -> None:
+    """Create the sweep directory (OutputError naming it when that fails: a full disk, no permission)."""
+    try:
+        open_sweep_dir(root, sweep_text(sweep))
+    except OSError as exc:
+        raise OutputError(f"--out {root}: cannot write the sweep directory there ({exc.strerror or exc})") from None
+
+
+def sweep_text(sweep: Sweep) -> str:
+    """The sweep file as run: its text, with ``[sweep] case`` made absolute so that the copy runs from anywhere."""
+    text = sweep.path.read_text()
+    given = sweep.raw.get("sweep", {}).get("case")
+    if isinstance(given, str) and given != str(sweep.case_path):
+        pattern = re.compile(r"^(\s*case\s*=\s*)(\"[^\"]*\"|'[^']*')", re.M)
+        text = pattern.sub(lambda m: m.group(1) + toml_value(str(sweep.case_path)), text, count=1)
+    return text
 
 
 def _write(root: Path, sweep: Sweep, rows: dict[str, dict[str, Any]], status: str, started: float,
@@ -266,13 +290,15 @@ def _submit_and_collect(sweep: Sweep, todo: list[Variant], root: Path, workers: 
     bar = _bar(len(todo), sweep.name, progress)
     try:
         for fut in distributed.as_completed(list(futures)):
-            v = futures[fut]
+            v = futures.pop(fut)
             try:
                 result = fut.result()
             except distributed.client.FutureCancelledError:
                 result = {"status": "not_run", "message": "cancelled"}
             except Exception as exc:  # noqa: BLE001 - KilledWorker and friends: the variant is lost, not the sweep
                 result = {"status": "lost", "message": f"{type(exc).__name__}: {exc} (a later start reruns it)"}
+            fut.release()  # a finished variant's result is on the scheduler's side: a dead worker must not redo it
+            del fut
             rows[v.name] = _record(sweep, v, result)
             if result.get("status") != "completed":
                 log.warning("%s: variant %s %s: %s", sweep.name, v.name, result.get("status"),
@@ -307,6 +333,8 @@ def _plots(sweep: Sweep, records: list[dict[str, Any]], root: Path) -> None:
     """The sweep's plots; a plot that cannot be drawn is logged, never fatal."""
     try:
         from lmesim.io.sweep_plots import render_sweep_plots
+
+        remove_plots(root / "plots")  # a plot this start does not draw must not look current
 
         render_sweep_plots([{"name": p.name, "unit": p.unit, "values": list(p.shown)} for p in sweep.parameters],
                            records, sweep.metrics,

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -74,7 +76,8 @@ def connect(dask: dict[str, Any], cluster: dict[str, Any] | None, scheduler: str
     timeout = float(dask["connect_timeout_s"])
     address = scheduler or dask["scheduler"]
     named = f"--scheduler {address}" if scheduler else f"[dask] scheduler = {address!r}"
-    logging.getLogger("distributed").setLevel(logging.ERROR)
+    for noisy in ("distributed", "tornado", "asyncio"):  # their tracebacks of a cluster being stopped
+        logging.getLogger(noisy).setLevel(logging.CRITICAL)
     if address:
         try:
             client = distributed.Client(address, timeout=timeout)
@@ -98,18 +101,36 @@ def connect(dask: dict[str, Any], cluster: dict[str, Any] | None, scheduler: str
             yield Workers(client, where, threads)
         return
     n = local_workers(int(dask["workers"]), threads, to_run)
-    # ":0": its HTTP server on a free port (with None it still takes 8787, and warns when another sweep has it)
-    local = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                                     silence_logs=logging.ERROR, env=thread_environment(threads))
+    with _workers_ignore_sigint():
+        # ":0": its HTTP server on a free port (with None it still takes 8787, and warns when another sweep has it)
+        local = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                                         silence_logs=logging.ERROR, env=thread_environment(threads))
     try:
         client = distributed.Client(local, timeout=timeout)
         try:
-            yield Workers(client, f"a local Dask cluster of {n} workers x {threads} thread{'s' * (threads > 1)}",
-                          threads)
+            yield Workers(client, f"a local Dask cluster of {n} worker{'s' * (n > 1)} x {threads} "
+                          f"thread{'s' * (threads > 1)}", threads)
         finally:
             client.close()
     finally:
         local.close()
+
+
+@contextmanager
+def _workers_ignore_sigint() -> Iterator[None]:
+    """Start worker processes with SIGINT ignored (a Python started so keeps ignoring it).
+
+    A Ctrl-C at a terminal reaches the whole process group: without this every worker printed
+    a KeyboardInterrupt traceback; the sweep (this process) stops them itself.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 @contextmanager

@@ -30,6 +30,7 @@ from lmesim.io.keypaths import (
     Override,
     OverrideError,
     apply_overrides,
+    concrete_steps,
     format_value,
     get_value,
     parse_assignment,
@@ -145,9 +146,22 @@ CLUSTER = {
 RESERVED_NAMES = ("variant", "status", "wall_time_s", "steps", "acceptable", "reused", "message", "run_dir")
 
 
-def _canonical(path: str) -> str:
-    """A key path without spaces or quotes around names, to compare two spellings of one path."""
-    return re.sub(r'\["([^"\]]*)"\]', r"[\1]", path.replace(" ", ""))
+def _check_overlaps(params: list[Parameter], common: list[Override], base: dict[str, Any], src: str) -> None:
+    """Refuse two parameters on one value (any spelling: ``bc[ram]`` and ``bc[1]``, ``[-1]`` and ``[1]``, a
+    table and one of its entries), and a parameter on a value that ``set`` / ``--set`` sets after it."""
+    varied = [(p, key, concrete_steps(base, key)) for p in params for key in p.keys]
+    for i, (p, key, steps) in enumerate(varied):
+        for q, other, other_steps in varied[i + 1:]:
+            n = min(len(steps), len(other_steps))
+            if steps[:n] == other_steps[:n]:
+                who = f"parameter {p.name!r}" + ("" if p is q else f" and parameter {q.name!r}")
+                raise CaseError(f"{src}: {who} both set {key} and {other} (one value, or a table and its entry): "
+                                "a value may be varied by one key only")
+        for ov in common:
+            fixed = concrete_steps(base, ov.path)
+            if fixed[:len(steps)] == steps:  # the set value is the varied one, or inside it: the parameter would win
+                raise CaseError(f"{src}: [[parameter]] {p.name!r} varies {key}, which [sweep] set or --set also sets "
+                                f"({ov.path}): give it one way")
 
 
 _CONSTRAINT = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_:.\-]*)\s*(<=|>=|<|>)\s*(\S+)\s*$")
@@ -265,12 +279,13 @@ def _constraint(text: str, src: str, i: int) -> Constraint:
     return Constraint(m.group(1), m.group(2), bound, text.strip())
 
 
-def _parameter(table: Any, i: int, src: str, base: dict[str, Any]) -> Parameter:
+def _parameter(table: Any, i: int, src: str, base: dict[str, Any], limit: int, limit_name: str) -> Parameter:
     where = f"[[parameter]] #{i + 1}"
     p = validate_table(table, PARAMETER, where, src)
     where = f"[[parameter]] {p['name']!r}"
     if (p["key"] is None) == (p["keys"] is None):
-        raise CaseError(f"{src}: {where} needs key (one key path) or keys (a list of them), not both")
+        raise CaseError(f"{src}: {where} needs key (one key path) or keys (a list of them)"
+                        + (", not both" if p["key"] is not None else ""))
     keys = (p["key"],) if p["key"] is not None else tuple(p["keys"])
     if not keys:
         raise CaseError(f"{src}: {where} keys must not be empty")
@@ -300,6 +315,8 @@ def _parameter(table: Any, i: int, src: str, base: dict[str, Any]) -> Parameter:
     elif p["range"] is not None:
         r = p["range"]
         n = r["count"]
+        if n > limit:  # before the values are made: a count of 1e9 took gigabytes
+            raise CaseError(f"{src}: {where} range count = {n} gives more variants than {limit_name} = {limit}")
         shown = [float(r["start"])] if n == 1 else [r["start"] + (r["stop"] - r["start"]) * k / (n - 1)
                                                     for k in range(n)]
         mode = "values"
@@ -351,7 +368,11 @@ def load_sweep(path: str | Path, max_variants: int | None = None, validate_cases
     """
     path = resolve_sweep(path)
     src = str(path)
+    if not path.is_file():
+        raise CaseError(f"{src}: sweep file not found" if not path.exists() else f"{src}: not a file")
     raw = read_toml(path)
+    if "case" in raw and "sweep" not in raw:
+        raise CaseError(f"{src}: this is a case file, not a sweep file (no [sweep]): run it with lmesim run")
     unknown = set(raw) - {"sweep", "parameter", "dask", "cluster"}
     if unknown:
         raise CaseError(f"{src}: unknown section [{sorted(unknown)[0]}] in a sweep file (it reads [sweep], "
@@ -363,7 +384,10 @@ def load_sweep(path: str | Path, max_variants: int | None = None, validate_cases
     limit = sweep["max_variants"] if max_variants is None else max_variants
     candidate = path.parent / sweep["case"]
     named = "/" not in sweep["case"] and not sweep["case"].endswith(".toml")
-    case_path = (candidate if candidate.is_file() or not named else resolve(sweep["case"])).resolve()
+    try:
+        case_path = (candidate if candidate.is_file() or not named else resolve(sweep["case"])).resolve()
+    except CaseError as exc:
+        raise CaseError(f"{src}: [sweep] case = {sweep['case']!r}: {str(exc).split(': ', 1)[-1]}") from None
     if not case_path.is_file():
         raise CaseError(f"{src}: [sweep] case = {sweep['case']!r}: no such case file (relative to the sweep file) or "
                         "shipped example")
@@ -378,14 +402,14 @@ def load_sweep(path: str | Path, max_variants: int | None = None, validate_cases
             raise CaseError(f"{src}: [sweep] set[{i}]: {str(exc).removeprefix('--set ')}") from None
         common.append(Override(ov.path, ov.value, f"[sweep] set[{i}] {ov.path}"))
     common += [parse_assignment(text) for text in (extra_set or [])]
-    common_paths = {_canonical(ov.path) for ov in common}
     arrays = raw.get("parameter", [])
     if not isinstance(arrays, list) or not all(isinstance(t, dict) for t in arrays):
         raise CaseError(f"{src}: parameter must be an array of tables, written [[parameter]]")
     if not arrays:
         raise CaseError(f"{src}: no [[parameter]]: a sweep varies at least one key of the case")
     base_set = apply_overrides(copy.deepcopy(base), common) if common else base
-    params = [_parameter(t, i, src, base_set) for i, t in enumerate(arrays)]
+    limit_name = "[sweep] max_variants" if max_variants is None else "--max-variants"
+    params = [_parameter(t, i, src, base_set, limit, limit_name) for i, t in enumerate(arrays)]
     names = [p.name for p in params]
     if len(set(names)) != len(names):
         raise CaseError(f"{src}: [[parameter]] name {next(n for n in names if names.count(n) > 1)!r} is used twice")
@@ -393,17 +417,9 @@ def load_sweep(path: str | Path, max_variants: int | None = None, validate_cases
         if p.name in RESERVED_NAMES or p.name in sweep["metrics"]:
             raise CaseError(f"{src}: [[parameter]] name {p.name!r} is a column of sweep.csv already (reserved: "
                             f"{', '.join(RESERVED_NAMES)}, and the metrics): choose another name")
-        for key in p.keys:
-            if _canonical(key) in common_paths:
-                raise CaseError(f"{src}: [[parameter]] {p.name!r} varies {key}, which [sweep] set or --set also sets: "
-                                "give it one way")
-    keys = [k for p in params for k in p.keys]
-    if len(set(keys)) != len(keys):
-        raise CaseError(f"{src}: the key path {next(k for k in keys if keys.count(k) > 1)!r} is varied by two "
-                        "parameters")
+    _check_overlaps(params, common, base_set, src)
     constraints = [_constraint(t, src, i) for i, t in enumerate(sweep["constraints"])]
-    combos = _combinations(params, sweep["combine"], src, limit,
-                           "[sweep] max_variants" if max_variants is None else "--max-variants")
+    combos = _combinations(params, sweep["combine"], src, limit, limit_name)
     width = max(3, len(str(len(combos))))
     variants = []
     for k, combo in enumerate(combos):

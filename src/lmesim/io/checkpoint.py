@@ -136,9 +136,22 @@ def case_hash(case: Case) -> str:
             geometry["file"] = {"sha256": _sha256_file(mesh)}
         except OSError as exc:
             raise CheckpointError(f"{case.src}: [geometry] file {mesh}: cannot be read ({exc.strerror})") from None
-    payload = {"sections": sections, "bcs": case.bcs, "probes": case.probes, "variants": case.variants}
+    payload = _as_floats({"sections": sections, "bcs": case.bcs, "probes": case.probes, "variants": case.variants})
     text = json.dumps(payload, sort_keys=True, default=_json_default, allow_nan=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _as_floats(obj: Any) -> Any:
+    """Integers as floats (a case that writes -175 runs as one that writes -175.0: one hash)."""
+    if isinstance(obj, bool):
+        return obj
+    if isinstance(obj, int):
+        return float(obj)
+    if isinstance(obj, dict):
+        return {k: _as_floats(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_as_floats(v) for v in obj]
+    return obj
 
 
 def case_file_sha256(case: Case) -> str | None:

@@ -30,8 +30,8 @@ from typing import Any
 
 from lmesim.core.errors import CaseError
 
-__all__ = ["Override", "OverrideError", "apply_overrides", "format_value", "get_value", "normalise_overrides",
-           "parse_assignment", "parse_path", "plain"]
+__all__ = ["Override", "OverrideError", "apply_overrides", "concrete_steps", "format_value", "get_value",
+           "normalise_overrides", "parse_assignment", "parse_path", "plain"]
 
 _NAME = r"[A-Za-z_][A-Za-z0-9_\-]*"
 _SEGMENT = re.compile(rf"({_NAME})((?:\[(?:-?\d+|{_NAME}|\"[^\"\]]*\")\])*)")
@@ -236,6 +236,29 @@ def get_value(raw: Mapping[str, Any], path: str, label: str | None = None) -> An
                                 "default applies; give the value itself rather than a scale)")
         node = node[at]
     return node
+
+
+def concrete_steps(raw: Mapping[str, Any], path: str) -> tuple[str | int, ...]:
+    """The steps of ``path`` with names and negative indices resolved to positions in ``raw``.
+
+    ``bc[ram].x`` and ``bc[1].x`` give the same steps when the second ``[[bc]]`` is named ram,
+    as do ``v[-1]`` and ``v[1]`` of a two-entry array; steps past the file's keys stay as written.
+    """
+    steps = parse_path(path)
+    node: Any = raw
+    out: list[str | int] = []
+    for i, step in enumerate(steps):
+        try:
+            at = _select(node, step, steps, i, path)
+        except OverrideError:
+            return (*out, *steps[i:])
+        if isinstance(at, int) and at < 0:
+            at += len(node)
+        out.append(at)
+        if isinstance(at, str) and (not isinstance(node, dict) or at not in node):
+            return (*out, *steps[i + 1:])
+        node = node[at]
+    return tuple(out)
 
 
 def _merge(target: dict, value: dict) -> None:

@@ -21,6 +21,7 @@ import csv
 import io
 import json
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -29,17 +30,39 @@ from lmesim.io.results import OutputError
 MARKER = ".lmesim-sweep"
 
 
+#: the names of the plots a sweep draws (io/sweep_plots.py): the ones removed before a start draws its own
+PLOT_PATTERNS = ("metrics_vs_*.png", "window_*.png", "process_window.png")
+
+
 def check_sweep_dir(root: str | Path) -> Path:
-    """``--out`` of a sweep as a Path (OutputError if it is a file or a folder of other files)."""
+    """``--out`` of a sweep as a Path (OutputError if it is a file, a folder of other files, or cannot be made)."""
     if not isinstance(root, str | Path) or str(root).strip() == "":
         raise OutputError("--out is empty: name the sweep directory to write")
     path = Path(root)
     if path.exists() and not path.is_dir():
         raise OutputError(f"--out {path}: is a file, not a directory")
-    if path.is_dir() and any(path.iterdir()) and not (path / MARKER).is_file():
-        raise OutputError(f"--out {path}: directory is not empty and is not an lmesim sweep directory (no "
-                          f"{MARKER}); choose a new or empty directory")
+    if path.is_dir():
+        if any(path.iterdir()) and not (path / MARKER).is_file():
+            raise OutputError(f"--out {path}: directory is not empty and is not an lmesim sweep directory (no "
+                              f"{MARKER}); choose a new or empty directory")
+        if not os.access(path, os.W_OK | os.X_OK):
+            raise OutputError(f"--out {path}: the directory is not writable")
+        return path
+    probe = path.absolute().parent
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise OutputError(f"--out {path}: {probe} is a file, not a directory")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise OutputError(f"--out {path}: cannot create it in {probe} (not writable)")
     return path
+
+
+def remove_plots(folder: Path) -> None:
+    """Remove the sweep plots of an earlier start (only the names the sweep draws; other files stay)."""
+    for pattern in PLOT_PATTERNS:
+        for png in folder.glob(pattern):
+            png.unlink(missing_ok=True)
 
 
 def open_sweep_dir(root: Path, sweep_text: str) -> None:
