@@ -92,3 +92,17 @@ def test_summary_of_a_run_without_overrides(tmp_path):
     assert summary["overrides"] == {} and summary["resolved_case"] == "case.toml"
     assert json.loads((tmp_path / "p" / "summary.json").read_text())["case_hash"] == summary["case_hash"]
     assert "case.toml" in (tmp_path / "p" / ".lmesim-run").read_text()
+
+
+@pytest.mark.parametrize("settings, named, words", [
+    (["probe[top].point=[1.0, 0.0]", "time.end_s=1e-5"], "--set probe[top].point=[1.0, 0.0]", ["outside the body"]),
+    (["initial.velocity_m_s=[0, -200, 0]"], "--set initial.velocity_m_s=[0, -200, 0]", ["2 finite numbers"]),
+])
+def test_errors_found_while_preparing_name_the_override(tmp_path, capsys, settings, named, words):
+    argv = [x for s in settings for x in ("--set", s)]
+    for command in (["check", str(TAYLOR)], ["run", str(TAYLOR), "--out", str(tmp_path / "o"), "--no-progress"]):
+        assert main([*command, *argv]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith(f"lmesim: error: {named}: ") and err.count("\n") == 0, err
+        assert all(w in err for w in words) and "--set time.end_s" not in err, err
+    assert not (tmp_path / "o").exists()

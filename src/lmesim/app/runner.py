@@ -213,6 +213,40 @@ def prepare(case: Case, build_basis: bool = True) -> Analysis:
     return analysis
 
 
+def prepare_named(case: Case) -> Analysis:
+    """:func:`prepare`, whose input errors name the override that causes them (as the loader's do).
+
+    An error found while the analysis is prepared (a probe moved outside the body, a table
+    whose times and values differ in length) is retried on the file alone and on each
+    override alone, without the basis; the overrides that fail alone are named, all of
+    them when only their combination fails, none when the file itself fails.
+    """
+    try:
+        return prepare(case)
+    except InputError as exc:
+        if not case.overrides:
+            raise
+        raise _named(exc, case) from None
+
+
+def _named(exc: InputError, case: Case) -> InputError:
+    from lmesim.io.keypaths import Override, OverrideError
+
+    def fails(changes: list) -> bool:
+        try:
+            prepare(load_case(case.path, changes), build_basis=False)
+        except InputError:
+            return True
+        return False
+
+    labelled = [Override(p, v, label) for (p, v), label in zip(case.overrides, case.override_labels, strict=True)]
+    if fails([]):
+        return exc
+    culprits = [ov for ov in labelled if fails([ov])] or labelled
+    message = str(exc).removeprefix(f"{case.src}: ")
+    return OverrideError(f"{'; '.join(ov.label for ov in culprits)}: {message}")
+
+
 def execute(analysis: Analysis, out: str | Path, progress: bool = True,
             resume: Checkpoint | None = None, plot_worker: PlotWorker | None = None) -> dict[str, Any]:
     """Step a prepared analysis and write the run directory; returns the summary (also on failure).
@@ -384,12 +418,12 @@ def run_case(path: str | Path, out: str | Path, overrides: Any = None,
             worker.close()
             worker = None
         if not restart:
-            return execute(prepare(case), out, progress, plot_worker=worker)
+            return execute(prepare_named(case), out, progress, plot_worker=worker)
         if not build_analysis(case).supports_restart:
             raise InputError(f"{case.src}: the {case.analysis} analysis cannot be restarted from a checkpoint: "
                              "run it without --restart")
         _check_restartable(Path(out))
-        analysis = prepare(case)
+        analysis = prepare_named(case)
         checkpoint = latest_checkpoint(out, analysis.case, analysis.name)  # after prepare: the hash the run wrote
         return execute(analysis, out, progress, resume=checkpoint, plot_worker=worker)
     finally:
@@ -438,7 +472,7 @@ def check_analysis(path: str | Path, overrides: Any = None) -> Analysis:
     """:func:`check_case`, returning the prepared analysis (``lmesim check -v`` reports its conditions)."""
     kernel_choice()
     case = load_case(resolve(path), overrides)
-    return prepare(case)
+    return prepare_named(case)
 
 
 def describe(case: Case) -> str:

@@ -38,6 +38,8 @@ class Case:
     raw: dict[str, Any] = field(default_factory=dict)
     #: the overrides applied, as (key path, value) in the order given
     overrides: list[tuple[str, Any]] = field(default_factory=list)
+    #: how messages name each override (``--set PATH=VALUE``, ``override 'PATH'``), in the same order
+    override_labels: list[str] = field(default_factory=list)
 
     def __getitem__(self, name: str) -> dict[str, Any]:
         return self.sections[name]

@@ -254,7 +254,8 @@ def _validate(raw: dict[str, Any], path: Path, changes: list[Override]) -> Case:
     sections["material"] = {**{k: None for k in MATERIAL},
                             **validate_table(material, material_spec, "[material]", src, not_here)}
     given["material"] = set(material) if isinstance(material, dict) else set()
-    case = Case(path, sections, given=given, raw=raw, overrides=[(ov.path, ov.value) for ov in changes])
+    case = Case(path, sections, given=given, raw=raw, overrides=[(ov.path, ov.value) for ov in changes],
+                override_labels=[ov.label for ov in changes])
     for array in cls.arrays:
         spec = cls.arrays[array]
         seen: set[str] = set()
