@@ -132,7 +132,7 @@ def _param(**keys: str) -> str:
     (_param(), {"case": '"nope"'}, ["[sweep] case = 'nope'", "no such case file"]),
     (_param(name='"final_length_mm"'), {}, ["name 'final_length_mm'", "column"]),
     (_param(key='"time.end_s"'), {}, ["varies time.end_s", "[sweep] set or --set also sets"]),
-    (_param(key='"probe[top].point[0]"', values="[1.0]"), {}, ["variant v001 (p = 1)", "probe"]),
+    (_param(key='"probe[top].point[0]"', values="[1.0]"), {}, ["variant v001 (p = 1): parameter 'p' = 1", "probe"]),
 ])
 def test_bad_sweeps_fail_in_one_line_and_write_nothing(tmp_path, capsys, body, sweep_keys, words):
     path = write_sweep(tmp_path, body=body or "\n", **sweep_keys)

@@ -213,7 +213,7 @@ def prepare(case: Case, build_basis: bool = True) -> Analysis:
     return analysis
 
 
-def prepare_named(case: Case) -> Analysis:
+def prepare_named(case: Case, build_basis: bool = True) -> Analysis:
     """:func:`prepare`, whose input errors name the override that causes them (as the loader's do).
 
     An error found while the analysis is prepared (a probe moved outside the body, a table
@@ -222,7 +222,7 @@ def prepare_named(case: Case) -> Analysis:
     them when only their combination fails, none when the file itself fails.
     """
     try:
-        return prepare(case)
+        return prepare(case, build_basis)
     except InputError as exc:
         if not case.overrides:
             raise

@@ -437,12 +437,12 @@ def load_sweep(path: str | Path, max_variants: int | None = None, validate_cases
     out = Sweep(path, sweep["name"], sweep["description"], case_path, sweep["combine"], common, params,
                 list(sweep["metrics"]), constraints, variants, dask, cluster, raw)
     if validate_cases:
-        from lmesim.app.runner import prepare
+        from lmesim.app.runner import prepare_named
 
         for variant in variants:
             try:  # the checks of lmesim check but the basis (about 0.03 s a variant of the shipped weld)
                 variant.case = load_case(case_path, variant.overrides)
-                prepare(variant.case, build_basis=False)
+                prepare_named(variant.case, build_basis=False)
             except InputError as exc:
                 values = ", ".join(f"{k} = {format_value(v)}" for k, v in variant.values.items())
                 raise CaseError(f"{src}: variant {variant.name} ({values}): {exc}") from None
