@@ -78,8 +78,12 @@ def _verdicts(records: Any) -> str:
         refused = [r["variant"] for r in done if c.holds(r) is False]
         parts.append(f"`{c.text}` refuses {', '.join(refused) if refused else 'none'}")
     accepted = [r["variant"] for r in done if r.get("acceptable") is True]
+    others = [f"{r['variant']} {r['status']}: {r['message'].split('; results kept')[0]}" for r in records
+              if r["status"] != "completed"]
     return (f"{len(accepted)} of {len(records)} variants are acceptable"
-            + (f" ({', '.join(accepted)})" if accepted else "") + "; " + "; ".join(parts) + ".")
+            + (f" ({', '.join(accepted)})" if accepted else "") + "; " + "; ".join(parts) + "."
+            + (" Not completed: " + "; ".join(others) + " (docs/welding.md: the cooling-start stall)." if others
+               else ""))
 
 
 def sweep_section(out: Path, figdir: Path) -> str:
