@@ -121,6 +121,7 @@ def _param(**keys: str) -> str:
     (_param() + "[cluster]\nkind = \"slurm\"\n", {}, ["[cluster]", "cores"]),
     (_param() + "[mystery]\n", {}, ["unknown section [mystery]"]),
     (_param(name='"status"'), {}, ["name 'status'", "reserved"]),
+    (_param(name='"a,b"'), {}, ["name = 'a,b'", "a sweep.csv column"]),
     (_param() + "[[parameter]]\nname = \"q\"\nkey = \"initial.velocity_m_s[-1]\"\nvalues = [1.0]\n", {},
      ["parameter 'p' and parameter 'q' both set", "one key only"]),
     (_param() + "[[parameter]]\nname = \"q\"\nkey = \"initial.velocity_m_s\"\nvalues = [[0.0, 1.0]]\n", {},

@@ -43,6 +43,12 @@ __all__ = ["CLUSTER", "DASK", "PARAMETER", "SWEEP", "Constraint", "Parameter", "
 MAX_VARIANTS = 1000
 
 
+def _column_name(v: Any) -> str | None:
+    """A parameter's name: a label (printable, no commas, colons or quotes) that names a sweep.csv column."""
+    problem = label(v)
+    return problem.replace("history.csv columns", "a sweep.csv column") if problem else None
+
+
 def _non_empty_list(v: Any) -> str | None:
     if isinstance(v, list) and not v:
         return "must not be empty"
@@ -96,7 +102,7 @@ SWEEP = {
 
 PARAMETER = {
     "name": Key(str, REQUIRED, "the parameter's name: its sweep.csv column and plot label (printable, no commas, "
-                "colons or quotes)", label),
+                "colons or quotes)", _column_name),
     "key": Key(str, None, "key path of the case the value is set at, as --set takes it (e.g. material.young_Pa, "
                "initial.velocity_m_s[1], bc[ram].force_N.values[1]); give key or keys"),
     "keys": Key(list, None, "several key paths set to the same value (e.g. both entries of a loading table's "
