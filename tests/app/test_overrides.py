@@ -57,7 +57,7 @@ def test_cli_set_changes_a_named_bc_table(tmp_path, capsys):
     ("initial.temperature_K=\"hot\"", ["--set initial.temperature_K=", "must be a number"]),
     ("geometry.divisions=[]", ["--set geometry.divisions=[]", "divisions"]),
     ("bc[rm].force_N.values=[1]", ["--set bc[rm]", "no [[bc]] named 'rm'"]),
-    ("materia.young_Pa=1", ["--set materia.young_Pa=1", "unknown section"]),
+    ("materia.young_Pa=1", ["--set materia.young_Pa=1", "unknown section", "did you mean [material]?"]),
     ("time.end=1", ["--set time.end=1", "did you mean 'end_s'"]),
     ("phase[cooling].until_max_temperature_K=-5", ["--set phase[cooling]", "until_max_temperature_K"]),
 ])

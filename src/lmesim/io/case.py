@@ -233,7 +233,9 @@ def _validate(raw: dict[str, Any], path: Path, changes: list[Override]) -> Case:
             shown = f"[[{section}]]" if section in every_array else f"[{section}]"
             raise CaseError(f"{src}: {shown} does not apply to the {cls.name} analysis "
                             f"(it reads: {', '.join(_allowed(cls))})")
-        raise CaseError(f"{src}: unknown section [{section}] (the {cls.name} analysis reads: "
+        close = difflib.get_close_matches(section, [a.strip("[]") for a in _allowed(cls)], n=1, cutoff=0.6)
+        hint = f"did you mean [{close[0]}]? " if close else ""
+        raise CaseError(f"{src}: unknown section [{section}] ({hint}the {cls.name} analysis reads: "
                         f"{', '.join(_allowed(cls))})")
     sections: dict[str, dict[str, Any]] = {"case": case_table}
     given: dict[str, set[str]] = {}
