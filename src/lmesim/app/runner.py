@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import json
 import logging
-import math
 import signal
 import sys
 import threading
@@ -49,7 +48,7 @@ from lmesim.io.checkpoint import (
 )
 from lmesim.io.keypaths import apply_overrides, normalise_overrides
 from lmesim.io.plot_worker import PlotWorker
-from lmesim.io.results import OutputError, ResumePoint, RunDirectory, check_output_dir
+from lmesim.io.results import OutputError, ResumePoint, RunDirectory, check_output_dir, json_safe
 
 log = logging.getLogger(__name__)
 
@@ -186,17 +185,6 @@ class _Checkpoints:
                 "wall_time_s": round(self.wall_before + time.perf_counter() - self.run.started, 3)}
         self.writer.write(meta, state)
         self.last_index, self.last_wall = step.index, time.perf_counter()
-
-
-def _finite(obj: Any) -> Any:
-    """JSON-safe copy: NaN and infinities become null."""
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_finite(v) for v in obj]
-    return obj
 
 
 def prepare(case: Case, build_basis: bool = True) -> Analysis:
@@ -348,7 +336,7 @@ def execute(analysis: Analysis, out: str | Path, progress: bool = True,
                    "restarted_from": None if resume is None else {
                        "step": resume.step, "time_s": resume.time_s, "checkpoint": resume.path.name,
                        "wall_time_s": resume.meta["wall_time_s"]}}
-        return run.finish(status, _finite(summary))
+        return run.finish(status, json_safe(summary))
 
 
 def _plots(analysis: Analysis, run: RunDirectory, last: Step | None, worker: PlotWorker | None = None) -> None:

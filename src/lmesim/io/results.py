@@ -24,6 +24,7 @@ import csv
 import io
 import json
 import logging
+import math
 import os
 import re
 import time
@@ -48,6 +49,24 @@ HISTORY_BUFFER_ROWS = 100
 
 #: seconds after which buffered history rows are written even if fewer
 HISTORY_BUFFER_S = 1.0
+
+
+def json_safe(obj: Any) -> Any:
+    """JSON-safe copy of a summary or table: NaN and infinities become null."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_safe(v) for v in obj]
+    return obj
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write a text file whole or not at all (a temporary beside it, renamed)."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
 
 
 class OutputError(InputError):
@@ -230,11 +249,8 @@ class RunDirectory:
     def write_text(self, rel: str, text: str) -> Path:
         """Write a text file of the run directory (owned, replaced atomically); returns its path."""
         self._own(rel)
-        path = self.root / rel
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(text)
-        tmp.replace(path)
-        return path
+        write_atomic(self.root / rel, text)
+        return self.root / rel
 
     def _write_pending(self) -> None:
         """Append the buffered history rows to history.csv (one write of whole lines)."""

@@ -25,7 +25,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from lmesim.io.results import OutputError
+from lmesim.io.results import OutputError, json_safe, write_atomic
 
 MARKER = ".lmesim-sweep"
 
@@ -73,25 +73,9 @@ def open_sweep_dir(root: Path, sweep_text: str) -> None:
     write_atomic(root / "sweep.toml", sweep_text)
 
 
-def write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
-
-
-def _json_safe(obj: Any) -> Any:
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_json_safe(v) for v in obj]
-    return obj
-
-
 def write_tables(root: Path, document: dict[str, Any], rows: list[dict[str, Any]], columns: list[str]) -> None:
     """Write sweep.json (``document``) and sweep.csv (``rows`` in ``columns``), each atomically."""
-    write_atomic(root / "sweep.json", json.dumps(_json_safe(document), indent=2) + "\n")
+    write_atomic(root / "sweep.json", json.dumps(json_safe(document), indent=2) + "\n")
     text = io.StringIO()
     writer = csv.writer(text)
     writer.writerow(columns)
