@@ -77,3 +77,36 @@ def test_mismatch_expands_by_the_tabulated_thermal_strain(tmp_path):
     free = math.exp(eps) - 1.0
     assert last["u_r_m:corner"] == pytest.approx(free * R, rel=0.1)
     assert last["u_z_m:corner"] == pytest.approx(free * L, rel=0.1)
+
+
+def test_a_point_convex_in_temperature_is_warned_once_with_its_place(tmp_path):
+    """The run-time check behind the stall of the cooling weld (docs/materials.md): a converged step whose
+    points have d2W/dT2 > 0 adds one warning naming the time, the point and its temperature; concave
+    points (the preset's) add none."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from lmesim.app.runner import check_analysis
+
+    path = tmp_path / "hot.toml"
+    path.write_text(CASE.format(extra=""))
+    analysis = check_analysis(path)
+    analysis.build_model()
+    m = analysis.disc.points.x.shape[0]
+
+    def step(curvature, t):
+        terms = SimpleNamespace(update=SimpleNamespace(d2WdT2=curvature), T=np.full(m, T0))
+        analysis.check_temperatures(SimpleNamespace(state=SimpleNamespace(time_s=t), terms=terms))
+
+    step(np.full(m, -4e3), 0.01)
+    assert analysis.warnings == []
+    convex = np.full(m, -4e3)
+    convex[m // 2] = 5.3e3
+    step(convex, 0.02)
+    step(convex, 0.03)
+    assert len(analysis.warnings) == 1
+    x = analysis.disc.points.x[m // 2]
+    text = analysis.warnings[0]
+    assert "t = 0.02 s" in text and "convex in temperature" in text and f"{x[0]:.4g}" in text
+    assert "5.3e+03" in text and f"T = {T0:.1f} K" in text

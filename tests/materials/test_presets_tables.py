@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
+from lmesim.core.fields import FieldStore
 from lmesim.materials import ConstitutiveUpdate, preset
 from lmesim.materials.checks import probe_state, tangent_errors
 from lmesim.materials.tables import table_of
@@ -64,10 +65,14 @@ def test_tabulated_presets_keep_the_flow_law_and_follow_their_sources(name, base
     table = lambda a, b: quad(lambda T: float(cap(T)), a + K, b + K, points=cap.temperatures_K, limit=400)[0]  # noqa
     assert abs(table(20, 1200) / whole - 1) < 5e-3 and abs(table(600, 900) / peak - 1) < 1.3e-2
     assert float(mat.heat_capacity_J_kgK) == pytest.approx(ec3_c(20.0), rel=1e-12)  # the number: c(T_r = 20 C)
-    # expansion: the thermal strain from 20 C is EN 1993-1-2's elongation (plateau 750-860 C included)
+    # expansion: the thermal strain from 20 C is EN 1993-1-2's elongation (plateau 750-860 C included) outside
+    # the 20 K ramps at the plateau's ends; inside them it departs by at most the ramp's half area,
+    # 0.1 x 20 K x 2e-5 (a smoothstep's integral to its midpoint is 3/32 of the step)
     eps0 = ec3_elongation(20.0)
-    for th in (100, 400, 700, 800, 860, 1000, 1200):
+    for th in (100, 400, 700, 735, 765, 800, 845, 875, 1000, 1200):
         assert float(mat.thermal_strain(th + K)) == pytest.approx(ec3_elongation(th) - eps0, abs=3e-5)
+    for th in (750, 860):
+        assert float(mat.thermal_strain(th + K)) == pytest.approx(ec3_elongation(th) - eps0, abs=3e-5 + 4e-5)
     # E: ASME TM-1 scaled to Table 4.3's 200 GPa at 21 C, then falling to 9 GPa at 1100 C and held
     for th, e in zip(ASME_C, ASME_GPA, strict=True):
         assert float(mat.modulus_factor(th + K)) * 200e9 == pytest.approx(e / 203.4 * 200e9, rel=1e-12)
@@ -88,3 +93,25 @@ def test_tabulated_preset_tangents_match_finite_differences(T_prev):
     for errors in tangent_errors(update, store, F, T, 1e-3):
         for block in ("P", "FF", "FT", "dWdT", "TT"):
             assert errors[block] < 1e-6, f"{block}: {errors[block]:.2e}"
+
+
+@pytest.mark.parametrize("name", ["P265GH_johnson_cook_tables", "P265GH_norton_hoff_tables"])
+def test_tabulated_presets_stay_concave_in_temperature_under_pressure(name):
+    """d2W/dT2 < 0 (a positive heat capacity at fixed strain) at every temperature of 20-1200 C under
+    volumetric elastic strains of +-1 % (pressures up to 315 MPa at 750 C): the expansion steps of the
+    plateau are not so steep that 3 p alpha' beats -rho c / T. With the plateau's ends as 5 K ramps this
+    fails at 750 C (d2W/dT2 = +1.1e4 J/(m^3 K^2) under 316 MPa), and a weld cooling through 750 C stalled."""
+    mat = preset(name)
+    update = ConstitutiveUpdate(mat)
+    T = np.arange(20.0, 1200.0, 0.25) + K
+    free = np.array([float(mat.thermal_strain(t)) for t in T])  # from T_sf = T_r: the stress-free stretch
+    for strain in (-1e-2, -5e-3, 0.0, 5e-3, 1e-2):
+        store = FieldStore(T.size)
+        update.init_state(store, 293.15)
+        store["T_prev"][:] = T
+        F = np.exp(free + strain / 3)[:, None, None] * np.eye(3)[None]
+        res = update.evaluate(store, F, T.copy(), 1e-3)
+        assert np.all(res.status == 0)
+        worst = int(np.argmax(res.d2WdT2))
+        # the capacity alone gives -rho c / T <= -3.8e3 here: keep at least 1/4 of it at the worst point
+        assert res.d2WdT2[worst] < -1e3, (strain, T[worst] - K, res.d2WdT2[worst])

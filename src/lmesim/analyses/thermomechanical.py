@@ -374,6 +374,7 @@ class Thermomechanical(CoupledOutputs):
         for message in self.warnings:  # the checks' warnings (a deliberate thermal mismatch), said once
             log.warning("%s: %s", case.src, message)
         self.update = ConstitutiveUpdate(self.material)
+        self._convex_warned = False  # the convexity warning is said once a run
         conduction = case["thermal"]["conduction"] and case["thermal"]["mode"] == "coupled"
         self.body = CoupledBody(self.bb, self.update, conduction, volumetric=case["basis"]["volumetric"])
         dyn = case["dynamics"]
@@ -551,6 +552,7 @@ class Thermomechanical(CoupledOutputs):
                           "the force is released (contact_plane bond_from_s)")
 
     def check_temperatures(self, acc) -> None:
+        self._check_concavity(acc)
         T = acc.terms.T
         melt = self.material.melting_temperature_K()
         hot = float(T.max())
@@ -560,6 +562,28 @@ class Thermomechanical(CoupledOutputs):
             raise SolverError(f"at t = {acc.state.time_s:.6g} s the material point at X = ("
                               f"{', '.join(f'{v:.4g}' for v in x)}) m reached {hot:.1f} K, at or above the "
                               f"melting temperature {melt:g} K: the model does not hold there")
+
+
+    def _check_concavity(self, acc) -> None:
+        """Warn once where a point's potential is convex in T (``d2W/dT2 > 0``: a negative heat capacity at
+        fixed strain, thermodynamically unstable): the T-T block then loses its sign and Newton stalls on
+        temperatures whatever the step size. Steep expansion or modulus tables under stress do it
+        (``3 p alpha'`` in ``d2W/dT2``, docs/materials.md)."""
+        if self._convex_warned:
+            return
+        curvature = acc.terms.update.d2WdT2  # (m,) J/(m^3 K^2)
+        i = int(np.argmax(curvature)) if curvature.size else -1
+        if i < 0 or curvature[i] <= 0.0:
+            return
+        self._convex_warned = True
+        x = self.disc.points.x[i]
+        message = (f"at t = {acc.state.time_s:.6g} s the material point at X = ({', '.join(f'{v:.4g}' for v in x)}) m "
+                   f"(T = {acc.terms.T[i]:.1f} K) has a potential convex in temperature (d2W/dT2 = "
+                   f"{curvature[i]:.3g} J/(m^3 K^2) > 0: a negative heat capacity at fixed strain): a steep "
+                   "expansion_1_K or young_Pa table under stress; spread its steps over more kelvin if Newton "
+                   "stalls (docs/materials.md)")
+        self.warnings.append(message)
+        log.warning("%s: %s", self.case.name, message)
 
 
 def _at(value: Any, t: float) -> float:

@@ -58,9 +58,13 @@ def _ec3_expansion(theta: np.ndarray) -> np.ndarray:
 #: a pole-like shape (its enthalpy from 20 to 1200 C is kept within 0.5 %, over 600-900 C within 1.3 %)
 _C_KNOTS_C = (20, 100, 200, 300, 400, 500, 550, 600, 650, 680, 700, 710, 720, 725, 730, 733, 735, 737, 740, 745,
               750, 760, 775, 800, 850, 900, 1200)
-#: knots (deg C) of the expansion coefficient: the plateau's ends as 5 K steps centred on 750 and 860 C (the
-#: cubic's step is symmetric: the elongation is kept, within 1e-5 at 1200 C)
-_ALPHA_KNOTS_C = (20, 200, 400, 600, 747.5, 752.5, 857.5, 862.5, 1200)
+#: knots (deg C) of the expansion coefficient: the plateau's ends as 20 K steps centred on 750 and 860 C (the
+#: cubic's step is symmetric: the elongation is kept outside the steps, within 1e-5 at 1200 C). Not narrower: the
+#: thermal strain's curvature under a pressure p adds about 3 p alpha' to d2W/dT2, and with 5 K steps that beat
+#: the heat capacity's -rho c / T (the potential lost its concavity in T at 750 C under 100 MPa, and Newton
+#: stalled where cooling welds crossed the plateau's ends); at 20 K it stays concave under 300 MPa
+#: (tests/materials/test_presets_tables.py)
+_ALPHA_KNOTS_C = (20, 200, 400, 600, 740, 760, 850, 870, 1200)
 #: Young's modulus, GPa: ASME BPVC Section II-D Table TM-1, carbon steels with C <= 0.30 %, at 70-1100 F
 #: (21-593 C; as printed in Roark's Formulas for Stress and Strain, "temperature effects of elastic modulus")
 _ASME_E_C = (21.0, 93.0, 149.0, 204.0, 260.0, 316.0, 371.0, 427.0, 482.0, 538.0, 593.0)
