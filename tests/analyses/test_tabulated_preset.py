@@ -79,15 +79,16 @@ def test_mismatch_expands_by_the_tabulated_thermal_strain(tmp_path):
     assert last["u_z_m:corner"] == pytest.approx(free * L, rel=0.1)
 
 
-def test_a_point_convex_in_temperature_is_warned_once_with_its_place(tmp_path):
+def test_a_failed_step_names_a_point_convex_in_temperature(tmp_path):
     """The run-time check behind the stall of the cooling weld (docs/materials.md): a converged step whose
-    points have d2W/dT2 > 0 adds one warning naming the time, the point and its temperature; concave
-    points (the preset's) add none."""
+    points have d2W/dT2 > 0 is noted (not warned: one such point converges), and a step that then fails
+    says so with the time, the point and its temperature; concave points (the preset's) note nothing."""
     from types import SimpleNamespace
 
     import numpy as np
 
     from lmesim.app.runner import check_analysis
+    from lmesim.solvers.adaptive import StepFailure
 
     path = tmp_path / "hot.toml"
     path.write_text(CASE.format(extra=""))
@@ -99,14 +100,22 @@ def test_a_point_convex_in_temperature_is_warned_once_with_its_place(tmp_path):
         terms = SimpleNamespace(update=SimpleNamespace(d2WdT2=curvature), T=np.full(m, T0))
         analysis.check_temperatures(SimpleNamespace(state=SimpleNamespace(time_s=t), terms=terms))
 
+    def failing():
+        yield 1
+        raise StepFailure("step 2 from t = 0.03 s failed")
+
     step(np.full(m, -4e3), 0.01)
-    assert analysis.warnings == []
+    assert analysis.stall_hint() == ""
+    with pytest.raises(StepFailure, match=r"^step 2 from t = 0.03 s failed$"):
+        list(analysis._stall_hinted(failing()))
     convex = np.full(m, -4e3)
     convex[m // 2] = 5.3e3
     step(convex, 0.02)
-    step(convex, 0.03)
-    assert len(analysis.warnings) == 1
+    assert analysis.warnings == []
     x = analysis.disc.points.x[m // 2]
-    text = analysis.warnings[0]
-    assert "t = 0.02 s" in text and "convex in temperature" in text and f"{x[0]:.4g}" in text
-    assert "5.3e+03" in text and f"T = {T0:.1f} K" in text
+    with pytest.raises(StepFailure) as failure:
+        list(analysis._stall_hinted(failing()))
+    text = str(failure.value)
+    assert text.startswith("step 2 from t = 0.03 s failed; at t = 0.02 s the material point at X = (")
+    assert "convex in temperature" in text and f"{x[0]:.4g}" in text and "5.3e+03" in text
+    assert f"T = {T0:.1f} K" in text

@@ -49,7 +49,7 @@ from lmesim.physics.contact import massless_normal_motion
 from lmesim.physics.terms import BoundaryHeat, DeadLoad, Inertia, Term
 from lmesim.physics.thermal_history import ThermalHistory
 from lmesim.physics.thermomechanics import BodyTerm, CoupledBody
-from lmesim.solvers.adaptive import StepControl, march
+from lmesim.solvers.adaptive import StepControl, StepFailure, march
 from lmesim.solvers.constraints import Constraints, TiedGroup
 from lmesim.solvers.coupled import CoupledProblem, CoupledState
 from lmesim.solvers.linear import make_solver
@@ -374,7 +374,7 @@ class Thermomechanical(CoupledOutputs):
         for message in self.warnings:  # the checks' warnings (a deliberate thermal mismatch), said once
             log.warning("%s: %s", case.src, message)
         self.update = ConstitutiveUpdate(self.material)
-        self._convex_warned = False  # the convexity warning is said once a run
+        self._convex_seen: tuple | None = None  # the last step with a point convex in T
         conduction = case["thermal"]["conduction"] and case["thermal"]["mode"] == "coupled"
         self.body = CoupledBody(self.bb, self.update, conduction, volumetric=case["basis"]["volumetric"])
         dyn = case["dynamics"]
@@ -495,7 +495,8 @@ class Thermomechanical(CoupledOutputs):
             dt = min(dt, ph.dt_max_s) if dt is not None else None
             if len(self.phases) > 1:
                 log.info("phase %r from t = %.6g s to %.6g s", ph.name, state.time_s, ph.end_s)
-            for acc in march(self.problem, state, ph.end_s, control, self.locate, first, dt, stops=knots):
+            for acc in self._stall_hinted(march(self.problem, state, ph.end_s, control, self.locate, first, dt,
+                                                stops=knots)):
                 if acc.index > max_steps:
                     raise SolverError(f"[time] max_steps = {max_steps} reached at t = {acc.state.time_s:.6g} s "
                                       "(the step size stayed small: see the step cuts in history.csv)")
@@ -565,25 +566,35 @@ class Thermomechanical(CoupledOutputs):
 
 
     def _check_concavity(self, acc) -> None:
-        """Warn once where a point's potential is convex in T (``d2W/dT2 > 0``: a negative heat capacity at
-        fixed strain, thermodynamically unstable): the T-T block then loses its sign and Newton stalls on
-        temperatures whatever the step size. Steep expansion or modulus tables under stress do it
-        (``3 p alpha'`` in ``d2W/dT2``, docs/materials.md)."""
-        if self._convex_warned:
-            return
+        """Note the last step with a point whose potential is convex in T (``d2W/dT2 > 0``: a negative heat
+        capacity at fixed strain, thermodynamically unstable there). One such point among its node's
+        neighbours is harmless (the shipped weld has some at the end of a modulus table's steep piece, and
+        converges), so it is not a warning; but where the T-T block loses its sign Newton stalls on
+        temperatures whatever the step size, and a failure then names it (:meth:`stall_hint`)."""
         curvature = acc.terms.update.d2WdT2  # (m,) J/(m^3 K^2)
         i = int(np.argmax(curvature)) if curvature.size else -1
-        if i < 0 or curvature[i] <= 0.0:
-            return
-        self._convex_warned = True
-        x = self.disc.points.x[i]
-        message = (f"at t = {acc.state.time_s:.6g} s the material point at X = ({', '.join(f'{v:.4g}' for v in x)}) m "
-                   f"(T = {acc.terms.T[i]:.1f} K) has a potential convex in temperature (d2W/dT2 = "
-                   f"{curvature[i]:.3g} J/(m^3 K^2) > 0: a negative heat capacity at fixed strain): a steep "
-                   "expansion_1_K or young_Pa table under stress; spread its steps over more kelvin if Newton "
-                   "stalls (docs/materials.md)")
-        self.warnings.append(message)
-        log.warning("%s: %s", self.case.name, message)
+        if i >= 0 and curvature[i] > 0.0:
+            self._convex_seen = (acc.state.time_s, self.disc.points.x[i].copy(), float(acc.terms.T[i]),
+                                 float(curvature[i]))
+
+    def stall_hint(self) -> str:
+        """What a failed step's message adds when a point was convex in T (empty when none was)."""
+        if self._convex_seen is None:
+            return ""
+        t, x, T, value = self._convex_seen
+        return (f"at t = {t:.6g} s the material point at X = ({', '.join(f'{v:.4g}' for v in x)}) m (T = {T:.1f} K) "
+                f"had a potential convex in temperature (d2W/dT2 = {value:.3g} J/(m^3 K^2) > 0: a negative heat "
+                "capacity at fixed strain), which stalls Newton on temperatures: a steep expansion_1_K or young_Pa "
+                "table; spread its steps over more kelvin (docs/materials.md)")
+
+    def _stall_hinted(self, steps: Iterator) -> Iterator:
+        try:
+            yield from steps
+        except StepFailure as exc:
+            hint = self.stall_hint()
+            if not hint:
+                raise
+            raise StepFailure(f"{exc}; {hint}", exc.report) from None
 
 
 def _at(value: Any, t: float) -> float:
