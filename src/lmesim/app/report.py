@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
+from typing import Any
+
+log = logging.getLogger(__name__)
 
 
 def splice_section(report: Path, heading: str, section: str, until: str = "\n## ") -> None:
@@ -41,3 +45,23 @@ def report_arguments(description: str, argv: list[str] | None) -> tuple[Path, Pa
     figdir = report.parent / "figures"
     figdir.mkdir(parents=True, exist_ok=True)
     return Path(args.out), report, figdir
+
+
+def run_for_report(path: str | Path, out: str | Path, *args: Any, **kwargs: Any) -> dict[str, Any]:
+    """:func:`lmesim.app.runner.run_case` for a validation script: a run stopped by a signal (Ctrl-C,
+    SIGTERM: its summary says ``interrupted``) stops the script with exit code 130, where the script
+    would otherwise go on to its next run and write a report of partial runs."""
+    from lmesim.app.runner import run_case
+
+    summary = run_case(path, out, *args, **kwargs)
+    if summary.get("status") == "interrupted":
+        log.error("%s: interrupted; the validation stops, the report is not written", out)
+        raise SystemExit(130)
+    return summary
+
+
+def stop_if_interrupted(status: str, what: str) -> None:
+    """The same for a sweep of a validation script (its records' ``status``)."""
+    if status == "interrupted":
+        log.error("%s: interrupted; the validation stops, the report is not written", what)
+        raise SystemExit(130)

@@ -19,8 +19,7 @@ import numpy as np  # noqa: E402
 
 from lmesim.app.examples import examples_dir  # noqa: E402
 from lmesim.app.patch_test import patch_node_set, patch_test_error  # noqa: E402
-from lmesim.app.report import report_arguments  # noqa: E402
-from lmesim.app.runner import run_case  # noqa: E402
+from lmesim.app.report import report_arguments, run_for_report  # noqa: E402
 from lmesim.basis.body import BodyBasis  # noqa: E402
 from lmesim.basis.lme import LMEBasis  # noqa: E402
 from lmesim.geometry.discretization import Discretization  # noqa: E402
@@ -241,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
     log.info("shipped examples, full size")
     examples = {}
     for name in ("conduction_plate", "patch_test", "lame_cylinder"):
-        examples[name] = run_case(examples_dir() / f"{name}.toml", out / name, progress=False)
+        examples[name] = run_for_report(examples_dir() / f"{name}.toml", out / name, progress=False)
     log.info("conduction studies")
     studies = conduction_studies(figdir)
     conv_rows, rate = conduction_convergence(figdir)

@@ -26,8 +26,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from lmesim.app.examples import examples_dir  # noqa: E402
-from lmesim.app.report import report_arguments, splice_section  # noqa: E402
-from lmesim.app.runner import run_case  # noqa: E402
+from lmesim.app.report import report_arguments, run_for_report, splice_section  # noqa: E402
 
 log = logging.getLogger(__name__)
 
@@ -73,7 +72,7 @@ def taylor_runs(out: Path) -> dict[str, dict[str, Any]]:
         path = _contact_case(example, overrides, out)
         sections = {k: v for k, v in (overrides or {}).items() if k != "contact"} or None
         log.info("contact: %s", label)
-        summary = run_case(path, run_dir, sections, progress=False)
+        summary = run_for_report(path, run_dir, sections, progress=False)
         found[label] = {"summary": summary, "metrics": summary.get("metrics", {}), "history": _history(run_dir)}
     return found
 
@@ -98,14 +97,22 @@ def _gap_figure(found: dict[str, dict[str, Any]], path: Path) -> None:
     plt.close(fig)
 
 
+def pen_label(label: str) -> bool:
+    """A contact run (not a fixed wall) of the Taylor runs."""
+    return not label.startswith("fixed wall")
+
+
 def contact_section(out: Path, figdir: Path) -> str:
     """The report section on contact (runs everything it quotes)."""
     out = out / "contact"
     found = taylor_runs(out)
     _gap_figure(found, figdir / "taylor_contact_gaps.png")
-    rows = ["| run | final length, mm | mushroom radius, mm | vs the fixed wall at the same gamma | energy residual | "
-            "largest penetration, m | mean penetration after 40 us, m | steps | wall s |",
-            "|---|---|---|---|---|---|---|---|---|"]
+    rows = ["| run | final length, mm | mushroom radius, mm | vs the fixed wall at the same gamma | vs the shipped "
+            "fixed-wall bar (taylor_bar, gamma 1.0) | energy residual | largest penetration, m | mean penetration "
+            "after 40 us, m | steps | wall s |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
+    shipped = found["fixed wall, gamma 1.0 (taylor_bar)"]["metrics"]
+    same_gamma, shipped_dev = [], []
     for label, f in found.items():
         m, h, s = f["metrics"], f["history"], f["summary"]
         fixed = found["fixed wall, gamma 1.0 (taylor_bar)" if "gamma 1.0" in label else "fixed wall, gamma 1.8"][
@@ -114,17 +121,27 @@ def contact_section(out: Path, figdir: Path) -> str:
         pen = h.get("penetration_m:wall")
         dl = m["final_length_mm"] / fixed["final_length_mm"] - 1
         dr = m["mushroom_radius_mm"] / fixed["mushroom_radius_mm"] - 1
+        sl = m["final_length_mm"] / shipped["final_length_mm"] - 1
+        sr = m["mushroom_radius_mm"] / shipped["mushroom_radius_mm"] - 1
+        if pen_label(label):
+            same_gamma.append(dr)
+            if "gamma 1.0" not in label:
+                shipped_dev.append((abs(sl), abs(sr)))
         rows.append(f"| {label} | {m['final_length_mm']:.3f} | {m['mushroom_radius_mm']:.3f} | {100 * dl:+.2f} % / "
-                    f"{100 * dr:+.2f} % | {100 * m['energy_relative_residual']:.2f} % | "
+                    f"{100 * dr:+.2f} % | {100 * sl:+.2f} % / {100 * sr:+.2f} % | "
+                    f"{100 * m['energy_relative_residual']:.2f} % | "
                     + (f"{m['max_penetration_m']:.2g} | {pen[late].mean():.2g}" if pen is not None else "- | -")
                     + f" | {s.get('steps')} | {s.get('wall_time_s', 0):.0f} |")
-    up = run_case(examples_dir() / "upsetting_contact_phases.toml", out / "upsetting_contact_phases", progress=False)
+    up = run_for_report(examples_dir() / "upsetting_contact_phases.toml", out / "upsetting_contact_phases",
+                        progress=False)
     h = _history(out / "upsetting_contact_phases")
     sel = h["time_s"] > 0
     platen = h["platen_force_N:ram"][sel]
     balance = np.abs(h["contact_force_N:anvil"][sel] + platen) / np.abs(platen)
     return CONTACT_TEMPLATE.format(
         heading=HEADING, table="\n".join(rows), balance=balance.max(),
+        radius_low=100 * min(same_gamma), radius_high=100 * max(same_gamma),
+        ship_l=100 * max(d[0] for d in shipped_dev), ship_r=100 * max(d[1] for d in shipped_dev),
         up_steps=up.get("steps"), up_energy=100 * up["metrics"]["energy_relative_residual"],
         up_pen=up["metrics"]["max_penetration_m"], up_u=1e3 * up["metrics"]["platen_u_m:ram"])
 
@@ -140,9 +157,12 @@ candidates' normal motion carries no mass (docs/cases.md, `contact_plane`).
 
 ![Taylor bar through contact: gaps and forces of the impact-face nodes](figures/taylor_contact_gaps.png)
 
-At the same gamma the mushroom radius through contact is a few per cent larger than with
-the face held in z: the fixed wall glues the face and pulls on it (tensile support forces
-on face nodes in most steps), the unilateral contact lets the axis and the rim lift off
+Against the shipped fixed-wall bar (`examples/taylor_bar.toml`, the comparison of issue 15) the
+contact runs at gamma 1.8 are within {ship_l:.2f} % on the final length and {ship_r:.2f} % on the
+mushroom radius. At the same gamma the
+mushroom radius through contact is {radius_low:.1f}-{radius_high:.1f} % larger than with the face
+held in z: the fixed wall glues the face and pulls on it (tensile support forces on face nodes
+in most steps), the unilateral contact lets the axis and the rim lift off
 (docs/coupled-validation.md). The references of Table 4.2 are unilateral walls.
 
 `examples/upsetting_contact_phases.toml` (quasi-static, a force ramp to 40 kN, then the

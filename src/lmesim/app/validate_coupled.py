@@ -24,7 +24,7 @@ import numpy as np  # noqa: E402
 from scipy.spatial import cKDTree  # noqa: E402
 
 from lmesim.app.examples import examples_dir  # noqa: E402
-from lmesim.app.runner import run_case  # noqa: E402
+from lmesim.app.report import run_for_report  # noqa: E402
 
 log = logging.getLogger(__name__)
 
@@ -96,7 +96,7 @@ def checkerboard_index(points: FinalPoints, name: str = "pressure_Pa") -> float:
 
 def _run(name: str, out: Path, overrides: dict | None = None) -> dict[str, Any]:
     log.info("coupled: %s %s", name, overrides or "")
-    return run_case(examples_dir() / f"{name}.toml", out, overrides=overrides, progress=False)
+    return run_for_report(examples_dir() / f"{name}.toml", out, overrides=overrides, progress=False)
 
 
 def _fmt(v: float | None, spec: str = ".2f") -> str:

@@ -43,7 +43,7 @@ import meshio  # noqa: E402
 import numpy as np  # noqa: E402
 
 from lmesim.app.examples import examples_dir  # noqa: E402
-from lmesim.app.runner import run_case  # noqa: E402
+from lmesim.app.report import run_for_report  # noqa: E402
 from lmesim.app.validate_coupled import FinalPoints, final_points  # noqa: E402
 from lmesim.io.case import load_case  # noqa: E402
 from lmesim.materials.presets import preset  # noqa: E402
@@ -190,7 +190,7 @@ def upsetting_run(out: Path, divisions: tuple[int, int], points: int, volumetric
     if summary is None:
         log.info("locking: %s x %s, %s points, %s", *divisions, points, volumetric)
         source = commit()
-        summary = run_case(case, run_dir, overrides=ov, progress=False)
+        summary = run_for_report(case, run_dir, overrides=ov, progress=False)
         (run_dir / "validate_overrides.json").write_text(json.dumps(ov))
         (run_dir / "validate_source.txt").write_text(source + "\n")
     try:

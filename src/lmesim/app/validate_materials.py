@@ -16,7 +16,7 @@ import numpy as np  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
 
 from lmesim.app.examples import examples_dir  # noqa: E402
-from lmesim.app.runner import run_case  # noqa: E402
+from lmesim.app.report import run_for_report  # noqa: E402
 from lmesim.materials import FlowStress, Material, preset, single_law  # noqa: E402
 from lmesim.materials.checks import (  # noqa: E402
     REFERENCE_STEEL,
@@ -147,7 +147,7 @@ def figures(out: Path, figdir: Path) -> dict[str, float]:
     for name in ("energy_split_power_law", "energy_split_johnson_cook", "norton_hoff_p265gh",
                  "p265gh_johnson_cook_blend"):
         t0 = time.perf_counter()
-        run_case(examples_dir() / f"{name}.toml", out / name, progress=False)
+        run_for_report(examples_dir() / f"{name}.toml", out / name, progress=False)
         timings[name] = time.perf_counter() - t0
         runs[name] = _history(out / name)
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), constrained_layout=True)

@@ -20,8 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from lmesim.app.examples import examples_dir
-from lmesim.app.report import report_arguments, splice_section
-from lmesim.app.runner import run_case
+from lmesim.app.report import report_arguments, run_for_report, splice_section
 
 log = logging.getLogger(__name__)
 
@@ -54,7 +53,7 @@ def weld_run(out: Path, name: str, divisions: tuple[int, int], penalty_C_m: floa
     case_path.write_text(text)
     log.info("%s: divisions %s, penalty %s", name, divisions, penalty_C_m or "augmented Lagrangian")
     started = time.perf_counter()
-    summary = run_case(case_path, run_dir, progress=False)
+    summary = run_for_report(case_path, run_dir, progress=False)
     summary.setdefault("wall_time_s", time.perf_counter() - started)
     return _figures(summary, run_dir)
 

@@ -23,8 +23,7 @@ from typing import Any
 
 import lmesim
 from lmesim.app.examples import examples_dir
-from lmesim.app.report import report_arguments, splice_section
-from lmesim.app.runner import run_case
+from lmesim.app.report import report_arguments, run_for_report, splice_section, stop_if_interrupted
 from lmesim.io.keypaths import format_value
 
 log = logging.getLogger(__name__)
@@ -35,6 +34,7 @@ HEADING = "## Process-window sweeps (issue 18)"
 def _run(name: str, out: Path) -> tuple[Any, float]:
     started = time.perf_counter()
     records = lmesim.sweep(examples_dir() / "sweeps" / f"{name}.toml", out / f"sweep_{name}", progress=False)
+    stop_if_interrupted(records.status, f"sweep {name}")
     return records, time.perf_counter() - started
 
 
@@ -47,7 +47,7 @@ def _alone(records: Any, variant: str, out: Path) -> str:
     alone_dir = out / f"alone_{records.sweep.name}_{variant}"
     if alone_dir.exists():
         shutil.rmtree(alone_dir)
-    alone = run_case(run_dir / "case.toml", alone_dir, progress=False)["metrics"]
+    alone = run_for_report(run_dir / "case.toml", alone_dir, progress=False)["metrics"]
     swept = json.loads((run_dir / "summary.json").read_text())["metrics"]
     worst = max((abs(alone[k] - v) / abs(v) for k, v in swept.items() if isinstance(v, float) and v), default=0.0)
     same = alone == swept
