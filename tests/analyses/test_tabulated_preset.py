@@ -119,3 +119,7 @@ def test_a_failed_step_names_a_point_convex_in_temperature(tmp_path):
     assert text.startswith("step 2 from t = 0.03 s failed; at t = 0.02 s the material point at X = (")
     assert "convex in temperature" in text and f"{x[0]:.4g}" in text and "5.3e+03" in text
     assert f"T = {T0:.1f} K" in text
+    # a concave step after it clears the note: a later failure is not blamed on an old point
+    step(np.full(m, -4e3), 0.03)
+    with pytest.raises(StepFailure, match=r"^step 2 from t = 0.03 s failed$"):
+        list(analysis._stall_hinted(failing()))

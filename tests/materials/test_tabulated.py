@@ -165,7 +165,8 @@ def test_derivatives_with_tabulated_modulus_and_expansion_match_finite_differenc
 
 
 def test_volumetric_energy_with_tables_is_its_formula_and_its_derivatives_are_exact():
-    """U = s kappa theta^2 / 2 - 3 kappa0 s eps_th theta with s = E(T)/E(T_r), eps_th = int_{T_sf}^T alpha."""
+    """U = s kappa (theta - 3 eps_th)^2 / 2 with s = E(T)/E(T_r), eps_th = int_{T_sf}^T alpha (the square
+    completed: zero at the free dilatation)."""
     from lmesim.materials.update import volumetric_energy
 
     mat = dataclasses.replace(_material(**TABULATED["E_alpha_c"]), stress_free_temperature_K=400.0)
@@ -179,7 +180,7 @@ def test_volumetric_energy_with_tables_is_its_formula_and_its_derivatives_are_ex
         assert s == pytest.approx(float(E.cubic(T) / E.cubic(mat.reference_temperature_K)), rel=1e-14)
         assert float(mat.thermal_strain(T)) == pytest.approx(eps, rel=1e-10)
         U = volumetric_energy(theta, T, e)
-        assert U[0] == pytest.approx(0.5 * s * kappa * theta**2 - 3 * kappa * s * eps * theta, rel=1e-12)
+        assert U[0] == pytest.approx(0.5 * s * kappa * (theta - 3 * eps) ** 2, rel=1e-10)
         h = 1e-3
         Up, Um = volumetric_energy(theta, T + h, e), volumetric_energy(theta, T - h, e)
         assert U[3] == pytest.approx((Up[0] - Um[0]) / (2 * h), rel=1e-6)
@@ -188,6 +189,41 @@ def test_volumetric_energy_with_tables_is_its_formula_and_its_derivatives_are_ex
         ht = 1e-7
         assert U[1] == pytest.approx((volumetric_energy(theta + ht, T, e)[0] - volumetric_energy(theta - ht, T, e)[0])
                                      / (2 * ht), rel=1e-7)
+
+
+@pytest.mark.parametrize("tables", ["E_alpha_c", "alpha_only"])
+def test_a_free_body_heats_by_the_c_table_whatever_its_expansion_and_modulus_tables(tables):
+    """Stress-free (F = exp(eps_th) I) with tabulated E and alpha, the internal energy W + T rho eta of the
+    update rises by int rho c dT, and -T d2W/dT2 is rho c(T): the c table is the free body's heat
+    capacity. The thesis's U = s kappa theta^2 / 2 - 3 kappa0 m theta misses it by
+    -T d2/dT2 (9 kappa0^2 m^2 / (2 s kappa)) (2.6 % of the heat from 900 to 1350 K here)."""
+    extra = TABULATED["E_alpha_c"] if tables == "E_alpha_c" else {"heat_capacity_J_kgK": C_TABLE,
+                                                                  "expansion_1_K": ALPHA_TABLE,
+                                                                  "modulus_temperature_coefficient_1_K": 0.0}
+    mat = _material(**extra)
+    update = ConstitutiveUpdate(mat)
+    T0 = 900.0
+    temps = np.array([950.0, 1005.0, 1008.15, 1015.0, 1100.0, 1350.0])
+    store = FieldStore(temps.size)
+    update.init_state(store, T0)
+    store["T_prev"][:] = T0
+    F0 = np.exp(float(mat.thermal_strain(T0))) * np.eye(3)
+    start = update.evaluate(store, np.broadcast_to(F0, (temps.size, 3, 3)).copy(), np.full(temps.size, T0), 1.0)
+    F = np.exp(mat.thermal_strain(temps))[:, None, None] * np.eye(3)
+    res = update.evaluate(store, F, temps, 1.0)
+    assert np.all(res.status == 0) and np.abs(res.P).max() < 1e-6 * mat.young_Pa * 1e-2
+    e0 = start.free_energy + T0 * start.rho_eta
+    e1 = res.free_energy + temps * res.rho_eta
+    for i, T in enumerate(temps):
+        heat = quad(lambda s: RHO * _c(s), T0, T, points=C_TABLE["temperatures_K"], limit=200)[0]
+        assert e1[i] - e0[i] == pytest.approx(heat, rel=1e-8)
+    # at fixed F the curvature gives the heat capacity at constant strain, c_v = c_p - 9 kappa(T) alpha^2 T / rho
+    # (c_p, the free body's, is the table): typed, with alpha the derivative of the thermal strain
+    h = 1e-3
+    alpha = (mat.thermal_strain(temps + h) - mat.thermal_strain(temps - h)) / (2 * h)
+    kappa_T = mat.bulk_modulus_Pa * mat.modulus_factor(temps)
+    c_v = RHO * np.array([_c(t) for t in temps]) - 9 * kappa_T * alpha**2 * temps
+    np.testing.assert_allclose(-temps * res.d2WdT2, c_v, rtol=1e-6)
 
 
 def test_free_expansion_is_stress_free_and_the_clamped_stress_is_kappa_of_T_times_the_thermal_strain():

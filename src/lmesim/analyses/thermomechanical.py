@@ -566,13 +566,17 @@ class Thermomechanical(CoupledOutputs):
 
 
     def _check_concavity(self, acc) -> None:
-        """Note the last step with a point whose potential is convex in T (``d2W/dT2 > 0``: a negative heat
-        capacity at fixed strain, thermodynamically unstable there). One such point among its node's
-        neighbours is harmless (the shipped weld has some at the end of a modulus table's steep piece, and
-        converges), so it is not a warning; but where the T-T block loses its sign Newton stalls on
-        temperatures whatever the step size, and a failure then names it (:meth:`stall_hint`)."""
+        """Note whether the last accepted step has a point whose potential is convex in T (``d2W/dT2 > 0``:
+        a negative heat capacity at fixed strain, thermodynamically unstable there). A few such points
+        among their nodes' neighbours are harmless (the shipped weld has some near the end of the E
+        table's steep piece and, with the nodal-patch volume, on the expansion ramps where a point's
+        volume departs from its patch's), so it is not a warning; but where the T-T block loses its sign
+        Newton stalls on temperatures whatever the step size, and a failure then names it
+        (:meth:`stall_hint`)."""
         curvature = acc.terms.update.d2WdT2  # (m,) J/(m^3 K^2)
         i = int(np.argmax(curvature)) if curvature.size else -1
+        # only the last accepted step counts: a convex point of long ago says nothing of a later failure
+        self._convex_seen = None
         if i >= 0 and curvature[i] > 0.0:
             self._convex_seen = (acc.state.time_s, self.disc.points.x[i].copy(), float(acc.terms.T[i]),
                                  float(curvature[i]))

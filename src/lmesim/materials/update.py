@@ -200,10 +200,16 @@ def volumetric_energy(theta, T, elastic):
     """The volumetric part ``U(theta, T)`` of the elastic energy and its derivatives, J/m^3.
 
     ``W^e = s(T) mu |dev e|^2 + U(tr e, T)`` with ``U = s(T) kappa theta^2 / 2 - 3 kappa0 m(T) theta``
-    (:func:`thermal_functions`: ``m = alpha (T - T_sf)`` for constant data) and ``theta = tr e =
-    log J`` (the plastic flow is isochoric): everything in ``W_n`` that depends on ``J``
-    (formulation notes section 2). The locking-free body (:mod:`lmesim.physics.volumetric`)
-    evaluates it at a patch-averaged ``J``; keep it the one place that defines the volumetric energy.
+    (:func:`thermal_functions`: ``m = alpha (T - T_sf)`` for constant data, the thesis's form) and
+    ``theta = tr e = log J`` (the plastic flow is isochoric): everything in ``W_n`` that depends on ``J``
+    (formulation notes section 2). With a tabulated E or alpha the square is completed,
+    ``U = s kappa / 2 (theta - theta_th)^2``, ``theta_th = 3 kappa0 m / (s kappa)`` the free dilatation:
+    ``+ 9 kappa0^2 m^2 / (2 s kappa)``, a function of T alone (no stress, no u-T coupling), so that a free
+    body's energy is the heat-capacity energy alone and its heat capacity is the c table (the thesis's form
+    adds ``-T d2/dT2 (-9 kappa0^2 m^2 / (2 s kappa))``: with the steep alpha and E of steel tables that
+    made the heat capacity of the free body 33 % low at 600 C, and negative on 5 K steps of alpha).
+    The locking-free body (:mod:`lmesim.physics.volumetric`) evaluates it at a patch-averaged ``J``;
+    keep it the one place that defines the volumetric energy.
 
     Returns (U, dU/dtheta, d2U/dtheta2, dU/dT, d2U/dtheta dT, d2U/dT2).
     """
@@ -216,6 +222,15 @@ def volumetric_energy(theta, T, elastic):
     U_T = 0.5 * s_T * kappa * theta * theta - 3.0 * kappa0 * m_T * theta
     U_thT = s_T * kappa * theta - 3.0 * kappa0 * m_T
     U_TT = 0.5 * s_TT * kappa * theta * theta - 3.0 * kappa0 * m_TT * theta
+    if int(elastic[S_TABLE]) > 0 or int(elastic[ALPHA_TABLE]) > 0:
+        # g = c m^2 / s, c = 9 kappa0^2 / (2 kappa): the completed square
+        c = 4.5 * kappa0 * kappa0 / kappa
+        q = m / s
+        q_T = (m_T - q * s_T) / s
+        q_TT = (m_TT - 2.0 * q_T * s_T - q * s_TT) / s
+        U += c * m * q
+        U_T += c * (m_T * q + m * q_T)
+        U_TT += c * (m_TT * q + 2.0 * m_T * q_T + m * q_TT)
     return U, U_th, U_thth, U_T, U_thT, U_TT
 
 
