@@ -33,3 +33,38 @@ def test_an_interrupted_validation_sweep_stops_the_script():
     with pytest.raises(SystemExit) as exit_:
         stop_if_interrupted("interrupted", "sweep x")
     assert exit_.value.code == 130
+
+
+def test_a_script_interrupted_between_runs_exits_130_with_one_line(caplog):
+    from lmesim.app.report import run_script
+
+    def main():
+        raise KeyboardInterrupt
+
+    with pytest.raises(SystemExit) as exit_:
+        run_script(main)
+    assert exit_.value.code == 130
+    assert "interrupted" in caplog.text
+    with pytest.raises(SystemExit) as exit_:
+        run_script(lambda: 0)
+    assert exit_.value.code == 0
+
+
+def test_sigterm_to_a_validation_script_between_runs_exits_130(tmp_path):
+    """The reviewer's case: SIGTERM while python -m lmesim.app.validate computes figure 3.2 (no run going)
+    killed it by the signal (-15); now exit code 130, no traceback, no report."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    report = tmp_path / "report.md"
+    proc = subprocess.Popen([sys.executable, "-m", "lmesim.app.validate", "--out", str(tmp_path / "v"), "--report",
+                             str(report)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = proc.stderr.readline()  # its first log line: past the imports, the handler installed
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGTERM)
+    _out, err = proc.communicate(timeout=60)
+    err = first + err
+    assert proc.returncode == 130, err[-2000:]
+    assert "Traceback" not in err and not report.exists()

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import logging
+import signal
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 log = logging.getLogger(__name__)
 
@@ -65,3 +67,20 @@ def stop_if_interrupted(status: str, what: str) -> None:
     if status == "interrupted":
         log.error("%s: interrupted; the validation stops, the report is not written", what)
         raise SystemExit(130)
+
+
+def run_script(main: Callable[[], int]) -> NoReturn:
+    """Run a validation script's ``main`` as a command: SIGTERM is taken as Ctrl-C, and either stops the
+    script with exit code 130 and one line, also between runs (a run it interrupts stops itself, and
+    :func:`run_for_report` exits 130)."""
+
+    def terminate(_signum, _frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, terminate)
+    try:
+        code = main()
+    except KeyboardInterrupt:
+        log.error("interrupted; the validation stops, the report is not written")
+        code = 130
+    raise SystemExit(code)

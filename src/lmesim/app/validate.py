@@ -409,4 +409,6 @@ choice for large runs.
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from lmesim.app.report import run_script
+
+    run_script(main)

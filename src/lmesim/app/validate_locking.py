@@ -664,4 +664,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from lmesim.app.report import run_script
+
+    run_script(main)
