@@ -35,3 +35,24 @@ def test_the_density_verdict_follows_the_two_finest_runs(tmp_path, monkeypatch):
     assert "changes by 4.2 %" in text and "(the issue asks for less than 5 %: met)" in text
     finest["upset"] = 2.6
     assert "NOT met" in validate_rfw.rfw_section(tmp_path)
+
+
+def test_a_weld_is_read_back_only_while_its_case_and_the_sources_are_unchanged(tmp_path):
+    """The stale-result hazard of this stop: the heat-capacity fix changed the code, not the case text."""
+    import json
+
+    from lmesim.app.report import source_digest
+
+    case, sources, summary = tmp_path / "w.toml", tmp_path / "w.sources", tmp_path / "w" / "summary.json"
+    summary.parent.mkdir()
+    case.write_text("text")
+    summary.write_text(json.dumps({"status": "completed"}))
+    digest = source_digest()
+    assert len(digest) == 64 and digest == source_digest()
+    assert not validate_rfw.reusable(case, "text", sources, digest, summary)  # no digest: computed by unknown code
+    sources.write_text(digest)
+    assert validate_rfw.reusable(case, "text", sources, digest, summary)
+    assert not validate_rfw.reusable(case, "other text", sources, digest, summary)
+    assert not validate_rfw.reusable(case, "text", sources, "0" * 64, summary)
+    summary.write_text(json.dumps({"status": "failed"}))
+    assert not validate_rfw.reusable(case, "text", sources, digest, summary)

@@ -84,3 +84,18 @@ def run_script(main: Callable[[], int]) -> NoReturn:
         log.error("interrupted; the validation stops, the report is not written")
         code = 130
     raise SystemExit(code)
+
+
+def source_digest() -> str:
+    """A digest (hex) of the lmesim package's Python sources: a validation script reads a run back only
+    while both its case and the code that computed it are unchanged."""
+    import hashlib
+
+    import lmesim
+
+    root = Path(lmesim.__file__).parent
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(str(path.relative_to(root)).encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
