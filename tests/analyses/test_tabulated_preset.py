@@ -98,7 +98,7 @@ def test_a_failed_step_names_a_point_convex_in_temperature(tmp_path):
 
     def step(curvature, t):
         terms = SimpleNamespace(update=SimpleNamespace(d2WdT2=curvature), T=np.full(m, T0))
-        analysis.check_temperatures(SimpleNamespace(state=SimpleNamespace(time_s=t), terms=terms))
+        analysis.note_concavity(SimpleNamespace(state=SimpleNamespace(time_s=t), terms=terms))
 
     def failing():
         yield 1

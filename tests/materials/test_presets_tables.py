@@ -100,7 +100,9 @@ def test_tabulated_presets_stay_concave_in_temperature_under_pressure(name):
     """d2W/dT2 < 0 (a positive heat capacity at fixed strain) at every temperature of 20-1200 C under
     volumetric elastic strains of +-1 % (pressures up to 315 MPa at 750 C): the expansion steps of the
     plateau are not so steep that 3 p alpha' beats -rho c / T. With the plateau's ends as 5 K ramps this
-    fails at 750 C (d2W/dT2 = +1.1e4 J/(m^3 K^2) under 316 MPa), and a weld cooling through 750 C stalled."""
+    fails: at 860 C under -1 % (d2W/dT2 = -496 J/(m^3 K^2), above the -1e3 asked) with the
+    completed-square volumetric energy, at 750 C (+483, convex) with the thesis's form, with which a weld
+    cooling through 750 C stalled."""
     mat = preset(name)
     update = ConstitutiveUpdate(mat)
     T = np.arange(20.0, 1200.0, 0.25) + K

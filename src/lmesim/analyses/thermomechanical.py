@@ -502,6 +502,7 @@ class Thermomechanical(CoupledOutputs):
                                       "(the step size stayed small: see the step cuts in history.csv)")
                 self.check_temperatures(acc)
                 self.check_support(acc)
+                self.note_concavity(acc)
                 cold = ph.until_max_temperature_K
                 final = cold is not None and float(acc.terms.T.max()) < cold
                 yield Step(acc.index, acc.state.time_s, {"state": acc.state, "report": acc.report, "dt": acc.dt,
@@ -553,7 +554,6 @@ class Thermomechanical(CoupledOutputs):
                           "the force is released (contact_plane bond_from_s)")
 
     def check_temperatures(self, acc) -> None:
-        self._check_concavity(acc)
         T = acc.terms.T
         melt = self.material.melting_temperature_K()
         hot = float(T.max())
@@ -564,8 +564,7 @@ class Thermomechanical(CoupledOutputs):
                               f"{', '.join(f'{v:.4g}' for v in x)}) m reached {hot:.1f} K, at or above the "
                               f"melting temperature {melt:g} K: the model does not hold there")
 
-
-    def _check_concavity(self, acc) -> None:
+    def note_concavity(self, acc) -> None:
         """Note whether the last accepted step has a point whose potential is convex in T (``d2W/dT2 > 0``:
         a negative heat capacity at fixed strain, thermodynamically unstable there). A few such points
         among their nodes' neighbours are harmless (the shipped weld has some near the end of the E

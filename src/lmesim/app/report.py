@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import logging
 import signal
 from collections.abc import Callable
@@ -56,9 +57,7 @@ def run_for_report(path: str | Path, out: str | Path, *args: Any, **kwargs: Any)
     from lmesim.app.runner import run_case
 
     summary = run_case(path, out, *args, **kwargs)
-    if summary.get("status") == "interrupted":
-        log.error("%s: interrupted; the validation stops, the report is not written", out)
-        raise SystemExit(130)
+    stop_if_interrupted(summary.get("status", ""), str(out))
     return summary
 
 
@@ -86,9 +85,10 @@ def run_script(main: Callable[[], int]) -> NoReturn:
     raise SystemExit(code)
 
 
+@functools.cache
 def source_digest() -> str:
     """A digest (hex) of the lmesim package's Python sources: a validation script reads a run back only
-    while both its case and the code that computed it are unchanged."""
+    while both its case and the code that computed it are unchanged (computed once a process)."""
     import hashlib
 
     import lmesim

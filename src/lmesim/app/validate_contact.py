@@ -97,8 +97,8 @@ def _gap_figure(found: dict[str, dict[str, Any]], path: Path) -> None:
     plt.close(fig)
 
 
-def pen_label(label: str) -> bool:
-    """A contact run (not a fixed wall) of the Taylor runs."""
+def _through_contact(label: str) -> bool:
+    """A Taylor run through contact (not a fixed wall)."""
     return not label.startswith("fixed wall")
 
 
@@ -123,7 +123,7 @@ def contact_section(out: Path, figdir: Path) -> str:
         dr = m["mushroom_radius_mm"] / fixed["mushroom_radius_mm"] - 1
         sl = m["final_length_mm"] / shipped["final_length_mm"] - 1
         sr = m["mushroom_radius_mm"] / shipped["mushroom_radius_mm"] - 1
-        if pen_label(label):
+        if _through_contact(label):
             same_gamma.append(dr)
             if "gamma 1.0" not in label:
                 shipped_dev.append((abs(sl), abs(sr)))
@@ -159,11 +159,10 @@ candidates' normal motion carries no mass (docs/cases.md, `contact_plane`).
 
 Against the shipped fixed-wall bar (`examples/taylor_bar.toml`, the comparison of issue 15) the
 contact runs at gamma 1.8 are within {ship_l:.2f} % on the final length and {ship_r:.2f} % on the
-mushroom radius. At the same gamma the
-mushroom radius through contact is {radius_low:.1f}-{radius_high:.1f} % larger than with the face
-held in z: the fixed wall glues the face and pulls on it (tensile support forces on face nodes
-in most steps), the unilateral contact lets the axis and the rim lift off
-(docs/coupled-validation.md). The references of Table 4.2 are unilateral walls.
+mushroom radius. At the same gamma the mushroom radius through contact is
+{radius_low:.1f}-{radius_high:.1f} % larger than with the face held in z: the fixed wall glues the
+face and pulls on it (tensile support forces on face nodes in most steps), the unilateral contact
+lets the axis and the rim lift off (docs/coupled-validation.md). The references of Table 4.2 are unilateral walls.
 
 `examples/upsetting_contact_phases.toml` (quasi-static, a force ramp to 40 kN, then the
 platen held): the contact force equals the platen force to {balance:.1e} (relative) at

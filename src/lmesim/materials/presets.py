@@ -60,10 +60,10 @@ _C_KNOTS_C = (20, 100, 200, 300, 400, 500, 550, 600, 650, 680, 700, 710, 720, 72
               750, 760, 775, 800, 850, 900, 1200)
 #: knots (deg C) of the expansion coefficient: the plateau's ends as 20 K steps centred on 750 and 860 C (the
 #: cubic's step is symmetric: the elongation is kept outside the steps, within 1e-5 at 1200 C). Not narrower: the
-#: thermal strain's curvature under a pressure p adds about 3 p alpha' to d2W/dT2, and with 5 K steps that beat
-#: the heat capacity's -rho c / T (the potential lost its concavity in T at 750 C under 100 MPa, and Newton
-#: stalled where cooling welds crossed the plateau's ends); at 20 K it stays concave under 300 MPa
-#: (tests/materials/test_presets_tables.py)
+#: thermal strain's curvature under a pressure p adds about 3 p alpha' to d2W/dT2, which must stay well below the
+#: heat capacity's -rho c / T; with 5 K steps under 300 MPa a tenth of it is left at 860 C, at 20 K the
+#: potential stays concave with margin (tests/materials/test_presets_tables.py). The 5 K steps, with the thesis's
+#: volumetric energy, made it convex at 750 C and stalled Newton in cooling welds (docs/welding.md)
 _ALPHA_KNOTS_C = (20, 200, 400, 600, 740, 760, 850, 870, 1200)
 #: Young's modulus, GPa: ASME BPVC Section II-D Table TM-1, carbon steels with C <= 0.30 %, at 70-1100 F
 #: (21-593 C; as printed in Roark's Formulas for Stress and Strain, "temperature effects of elastic modulus")
