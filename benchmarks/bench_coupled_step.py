@@ -93,6 +93,12 @@ def main() -> None:
     parser.add_argument("--case", default=None,
                         help="a thermomechanical case file to step instead (e.g. examples/taylor_bar.toml): "
                              "its first --steps steps, with --volumetric (and --points if given explicitly)")
+    parser.add_argument("--reuse-tangent", choices=("on", "off"), default=None,
+                        help="modified Newton iterations with a kept factor (solver.reuse_tangent; default: the "
+                             "case's)")
+    parser.add_argument("--reuse-contraction", type=float, default=None,
+                        help="largest ratio of successive residual norms that keeps the factor (default: "
+                             "the case's)")
     args = parser.parse_args()
     t0 = time.perf_counter()
     if args.case is not None:
@@ -110,6 +116,13 @@ def main() -> None:
                                        volumetric=args.volumetric, points=args.points))
             analysis = prepare(load_case(path))
     t_prepare = time.perf_counter() - t0
+    problems = list(analysis._problems.values())
+    if args.reuse_tangent is not None:
+        for p in problems:
+            p.newton_settings.reuse_tangent = args.reuse_tangent == "on"
+    if args.reuse_contraction is not None:
+        for p in problems:
+            p.newton_settings.reuse_contraction = args.reuse_contraction
     timer = PartTimer()
     spent, calls = timer.spent, timer.calls
     timed = timer.wrap
@@ -130,14 +143,18 @@ def main() -> None:
     for step in steps:
         checks += step.state["report"].iterations
     wall = time.perf_counter() - t0
-    iterations = calls["factorisation"]
+    fresh = calls["factorisation"]
+    reused = sum(p.kept.reused for p in problems)
+    iterations = fresh + reused
     n = analysis.problem.n_free
     print(f"machine: {platform.machine()} {platform.processor() or ''}, Python {platform.python_version()}")
     print(f"unknowns {analysis.body.size} (reduced {n}), material points {analysis.disc.points.count}, "
           f"solver {analysis.problem.linear_solver_name}, volumetric {args.volumetric}, "
           f"tangent entries {analysis.body.pattern.nnz}")
     print(f"prepare {t_prepare:.2f} s, initial state {t_initial:.2f} s; {args.steps} steps, {iterations} Newton "
-          f"iterations ({checks} residual checks) in {wall:.2f} s: {wall / max(iterations, 1):.3f} s per iteration")
+          f"iterations ({fresh} with a fresh tangent, {reused} with a kept one; {checks} residual checks) in "
+          f"{wall:.2f} s: {wall / max(iterations, 1):.3f} s per iteration, {wall / args.steps:.3f} s per step, "
+          f"reuse_tangent {problems[0].newton_settings.reuse_tangent}")
     rest = wall
     for key in ("evaluation", "assembly", "factorisation", "solve"):
         rest -= spent[key]

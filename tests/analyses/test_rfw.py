@@ -115,8 +115,9 @@ def test_the_weld_completes_below_the_melting_temperature(weld):
     "N2 (25 mm) 375 K. Within 0.1 s the contact localises on one node (r 21.25 mm): at t = 0.024 s the "
     "plane's normal forces are 0/543/517/284/0 N at r 20/21.25/22.5/23.75/25 mm, at 0.1 s 0/5881/0/0/0 N "
     "(the others lifted 0.6-1.8 um by the hot node's thermal expansion, the platen holding the top flat), "
-    "0.3 s 17.2 kN on that node alone: a thermoelastic instability on the rigid plane, which sends all "
-    "the friction heat to r 21.25 mm instead of growing with r"))
+    "0.3 s 17.2 kN on that node alone: a thermoelastic instability on the rigid plane, with the hot end's "
+    "radial expansion (u_r 37 um at r 25 mm, 0 at the top, 0.5 s) tilting the face onto its inner edge, "
+    "which sends the friction heat to r 21.25 mm instead of growing with r (docs/welding.md, Known limits)"))
 def test_heating_starts_at_the_outer_radius(weld):
     """Early in the friction phase (0.1 to 0.5 s, the force ramp) the outer interface probe N2 is
     hotter than the mid (N15) and inner (N1) ones: the sliding speed, so the friction power per

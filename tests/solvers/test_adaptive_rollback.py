@@ -8,7 +8,8 @@ store included) unless Newton converges. Two checks:
   records its calls): the retry gets the very state object of the failed attempt and
   ``dt * cut``, and what march yields is what that call returned;
 * a real coupled step (the P265GH pull of ``test_coupled_newton.py`` with
-  ``max_iterations = 6``, which cannot take the step into plasticity whole: two cuts, to 0.25 s): right after
+  ``max_iterations = 6`` and a new tangent every iteration, which cannot take the step into
+  plasticity whole: two cuts, to 0.25 s): right after
   each failed attempt the material-point store equals its state before the step, bit for
   bit, and the committed state after the cuts (dofs, velocities, energy terms, every
   material-point field) equals, bit for bit, one step of the cut size taken directly from
@@ -85,6 +86,7 @@ dt_min_s = 0.001
 [solver]
 newton_tol = 1e-10
 max_iterations = 6
+reuse_tangent = false
 
 [[bc]]
 type = "displacement"

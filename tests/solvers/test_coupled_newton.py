@@ -50,6 +50,7 @@ dt_s = 1.0
 
 [solver]
 newton_tol = 1e-10
+reuse_tangent = false
 max_iterations = {iterations}
 
 [[bc]]

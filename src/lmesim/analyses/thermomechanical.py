@@ -111,11 +111,28 @@ THERMAL = {
     "conduction": Key(bool, True, "Fourier conduction between material points (false: adiabatic points)"),
 }
 
+#: reduced unknowns from which ``reuse_tangent = "auto"`` keeps factors: the PARDISO size of the
+#: direct solver. Measured (docs/performance.md, "Modified Newton iterations"): 20-30 % less time per
+#: step at 3,192 and 9,999 unknowns, none at 891 (the shipped weld: 79 s against 81 s)
+REUSE_FROM_UNKNOWNS = 2500
+
+
+def _reuse_choice(v) -> str | None:
+    return None if isinstance(v, bool) or v == "auto" else 'must be true, false or "auto"'
+
+
 SOLVER = {
     "newton_tol": Key(float, 1e-8, "relative tolerance of each scaled residual (mechanical, thermal), in "
                       "[1e-14, 1e-3]", in_range(1e-14, 1e-3, closed=True)),
     "max_iterations": Key(int, 25, "Newton iterations per step before the step is cut", at_least(2)),
     "line_search": Key(bool, True, "backtracking line search on the residual norm"),
+    "reuse_tangent": Key((bool, str), "auto", "keep a factorised tangent across iterations and steps while each "
+                         "iteration with it shrinks the residual by reuse_contraction (a modified Newton iteration: "
+                         "residual and solve only; the same convergence test; docs/cases.md): true | false (a new "
+                         f"tangent every iteration) | \"auto\" (true from {REUSE_FROM_UNKNOWNS} unknowns, where "
+                         "assembly and factorisation outweigh the extra iterations)", _reuse_choice),
+    "reuse_contraction": Key(float, 0.25, "largest ratio of successive scaled residual norms at which the kept "
+                             "tangent stays kept, in (0, 1)", in_range(0.0, 1.0)),
     "linear_solver": Key(str, "direct", f"solver of the symmetric indefinite tangent: {DIRECT_DOC}; auto is "
                          "direct (AMG needs a definite matrix)",
                          linear_solver_choice("auto", "direct", "superlu", "pardiso")),
@@ -386,13 +403,16 @@ class Thermomechanical(CoupledOutputs):
                                                                        for c in self._contacts])
         s = case["solver"]
         settings = NewtonSettings(tol=s["newton_tol"], max_iterations=s["max_iterations"],
-                                  line_search=s["line_search"])
+                                  line_search=s["line_search"], reuse_contraction=s["reuse_contraction"])
         self._problems = {}
         for ph in self.phases:
             self.use_phase(ph.name)
-            self._problems[ph.name] = CoupledProblem(self.body, self.constraints, self.build_terms(mass), mass,
-                                                     settings, make_solver(s["linear_solver"], symmetric=True,
-                                                                           definite=False))
+            problem = CoupledProblem(self.body, self.constraints, self.build_terms(mass), mass,
+                                     dataclasses.replace(settings), make_solver(s["linear_solver"], symmetric=True,
+                                                                                definite=False))
+            reuse = s["reuse_tangent"]
+            problem.newton_settings.reuse_tangent = problem.n_free >= REUSE_FROM_UNKNOWNS if reuse == "auto" else reuse
+            self._problems[ph.name] = problem
         self.use_phase(self.phases[0].name)
         t = case["time"]
         self.control = StepControl(t["dt_s"], t["dt_min_s"], t["dt_max_s"], t["growth"], t["cut"])

@@ -4,12 +4,13 @@ A step that Newton cannot converge (diverged, stalled, constitutive failure, fai
 linear solve) is rejected, never committed: the step is retried from the same state
 with ``dt * cut``. A step that converges in at most ``easy_iterations`` lets the next
 one grow by ``growth`` (up to ``dt_max``); one that needed more than
-``slow_iterations`` shrinks the next by ``cut``. With ``max_temperature_change`` (K), the next
-step is also scaled by that over the largest nodal temperature change of the step just taken
-(within ``cut`` and ``growth``): lagged sources (friction heat) stay accurate where the
-temperature races, and the steps grow as a part cools. Every cut is logged and counted. A step
-that still fails at ``dt_min`` stops the run with a message naming the time, the step,
-the worst residual and where it is. Times in s.
+``slow_iterations`` shrinks the next by ``cut``; iterations with a kept factor (modified
+Newton) count as a third (:attr:`~lmesim.solvers.newton.NewtonReport.effort`). With
+``max_temperature_change`` (K), the next step is also scaled by that over the largest nodal
+temperature change of the step just taken (within ``cut`` and ``growth``): lagged sources
+(friction heat) stay accurate where the temperature races, and the steps grow as a part
+cools. Every cut is logged and counted. A step that still fails at ``dt_min`` stops the
+run with a message naming the time, the step, the worst residual and where it is. Times in s.
 """
 
 from __future__ import annotations
@@ -105,9 +106,9 @@ def march(problem: CoupledProblem, state: CoupledState, end_s: float, control: S
                          state.time_s, exc.report.reason, exc.report.iterations, step_dt, new_dt)
                 step_dt = new_dt
         base = step_dt if cuts else dt  # a last step shortened to reach end_s keeps the controller's size
-        if cuts == 0 and report.iterations <= control.easy_iterations:
+        if cuts == 0 and report.effort <= control.easy_iterations:
             dt = min(control.dt_max, base * control.growth)
-        elif report.iterations > control.slow_iterations:
+        elif report.effort > control.slow_iterations:
             dt = max(control.dt_min, base * control.cut)
         else:
             dt = base

@@ -34,7 +34,7 @@ from lmesim.physics.terms import AugmentationFailed, StepContext, Term, TermStat
 from lmesim.physics.thermomechanics import BodyTerms, CoupledBody
 from lmesim.solvers.constraints import Constraints
 from lmesim.solvers.linear import LinearSolver
-from lmesim.solvers.newton import Evaluation, NewtonFailure, NewtonReport, NewtonSettings, newton
+from lmesim.solvers.newton import Evaluation, KeptTangent, NewtonFailure, NewtonReport, NewtonSettings, newton
 from lmesim.solvers.reduction import ReducedTangent
 
 
@@ -139,6 +139,8 @@ class CoupledProblem:
         # the map from the pattern straight into the solver's arrays, and its symbolic analysis (once)
         self._reduced = ReducedTangent(self.indptr, self.indices, self.body.size, self._t, symmetric=self.symmetric,
                                        definite=False, solver=_solver_choice(self.solver))
+        self.kept = getattr(self, "kept", None) or KeptTangent()
+        self.kept.drop()  # a factor of the old reduction
 
     def term(self, name: str) -> Term:
         """The term called ``name``."""
@@ -232,20 +234,24 @@ class CoupledProblem:
         q = self.reduce(guess)
         what = f"step to t = {t1:.6g} s"
         settings = self.newton_settings
-        total = 0
+        total = kept_total = 0
         history: list = []
         for _pass in range(MAX_AUGMENTATIONS + 1):
             try:
-                q, ev, report = newton(evaluate, q, settings, self.solver, what=what, symmetric=self.symmetric)
+                q, ev, report = newton(evaluate, q, settings, self.solver, what=what, symmetric=self.symmetric,
+                                       kept=self.kept)
             except NewtonFailure as exc:
                 exc.report.iterations += total
+                exc.report.kept_iterations += kept_total
                 raise
             total += report.iterations
+            kept_total += report.kept_iterations
             history += report.history
             z1, values, r = ev.payload
             try:
                 done = [t.augment(z1, ctx, p, v) for t, p, v in zip(self.terms, preps, values, strict=True)]
             except AugmentationFailed as exc:
+                self.kept.drop()
                 raise NewtonFailure(replace(report, reason="diverged", iterations=total,
                                             message=f"{what}: {exc}")) from None
             if all(done):
@@ -253,11 +259,12 @@ class CoupledProblem:
             if total >= settings.max_iterations * 4:
                 break
         if not all(done):
+            self.kept.drop()
             report = replace(report, reason="diverged", iterations=total,
                              message=f"{what}: the augmented Lagrangian did not bring the penetration below its "
                                      f"tolerance in {total} Newton iterations")
             raise NewtonFailure(report)
-        report = replace(report, iterations=total, history=history)
+        report = replace(report, iterations=total, history=history, kept_iterations=kept_total)
         return self._commit(state, ctx, preps, z1, values, r), report, self._body_terms(values)
 
     def _body_terms(self, values: list) -> BodyTerms:
@@ -344,7 +351,12 @@ class CoupledProblem:
     # -- checkpoints ---------------------------------------------------------------------
     def checkpoint(self, state: CoupledState) -> dict[str, Any]:
         """Everything a restart needs from ``state``: dofs, rates, energies, every material-point
-        field and every term's state (named ``term.<term>.<key>``), by construction."""
+        field and every term's state (named ``term.<term>.<key>``), by construction.
+
+        The factor kept for modified Newton iterations is not state: it is dropped here, so
+        that the step after a checkpoint starts from a fresh tangent both in the running
+        process and in a restart from this checkpoint (which then repeats the run exactly)."""
+        self.kept.drop()
         out: dict[str, Any] = {"z": state.z, "v": state.v, "a": state.a, "time_s": float(state.time_s),
                                "last_dt_s": float(state.last_dt)}
         for name in state.store.names():

@@ -18,6 +18,7 @@ pattern, symbolic analysis kept), whose ``solve`` Newton calls directly.
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -31,6 +32,11 @@ from lmesim.solvers.linear import LinearSolver, checked_solve, direct_solver
 
 log = logging.getLogger(__name__)
 
+#: cost of an iteration with a kept factor (residual and solve) relative to a Newton iteration
+#: (residual, assembly, factorisation, solve): 0.08-0.12 s against 0.36-0.40 s at 1e4 coupled
+#: unknowns (docs/performance.md, "Modified Newton iterations")
+KEPT_ITERATION_COST = 1.0 / 3.0
+
 CONVERGED, DIVERGED, STALLED, CONSTITUTIVE, LINEAR = ("converged", "diverged", "stalled",
                                                      "constitutive failure", "linear solve failed")
 
@@ -39,13 +45,47 @@ CONVERGED, DIVERGED, STALLED, CONSTITUTIVE, LINEAR = ("converged", "diverged", "
 class NewtonSettings:
     """tol : relative tolerance on each scaled residual; max_iterations; line_search : backtracking
     on the residual norm (halving, at most ``max_cuts`` times); divergence : residual growth
-    factor over the first iterate that counts as divergence."""
+    factor over the first iterate that counts as divergence.
+
+    reuse_tangent : keep a factorised tangent for later iterations (a modified Newton
+        iteration: residual and solve, no assembly and no factorisation) while each such
+        iteration shrinks the scaled residual norm by at least ``reuse_contraction``; an
+        iteration with the kept factor that does not decrease the norm is discarded and
+        replaced by a Newton iteration at the same point, so the converged point is judged by
+        the same residual test either way. Only a tangent returned as a
+        :class:`TangentFactor` is kept (it needs a :class:`KeptTangent` from the caller).
+    reuse_contraction : the largest ratio of successive norms at which the factor stays kept
+    reuse_max : iterations one factor serves before a fresh tangent is built
+    """
 
     tol: float = 1e-8
     max_iterations: int = 25
     line_search: bool = True
     max_cuts: int = 6
     divergence: float = 1e8
+    reuse_tangent: bool = False
+    reuse_contraction: float = 0.25
+    reuse_max: int = 12
+
+
+@dataclass
+class KeptTangent:
+    """The factorised tangent a modified Newton iteration reuses, carried by the caller across
+    Newton solves (the augmented-Lagrangian passes of a step, and the steps of a run).
+
+    factor : the kept factorisation, or None; uses : iterations it has served;
+    fresh, reused : counts of Newton iterations (a tangent built and factorised) and of
+    iterations with the kept factor, over the life of this object (for benchmarks and logs)
+    """
+
+    factor: TangentFactor | None = None
+    uses: int = 0
+    fresh: int = 0
+    reused: int = 0
+
+    def drop(self) -> None:
+        """Forget the factor: the next iteration builds a fresh tangent."""
+        self.factor, self.uses = None, 0
 
 
 class TangentFactor(Protocol):
@@ -102,7 +142,8 @@ class NewtonReport:
     """reason : one of converged, diverged, stalled, constitutive failure, linear solve failed;
     iterations; history : [(mechanical, thermal)] scaled residual norms per iterate;
     increments : largest entry of each accepted Newton increment; message : why it stopped
-    (failures); worst : index of the reduced unknown with the largest scaled residual."""
+    (failures); worst : index of the reduced unknown with the largest scaled residual;
+    kept_iterations : how many of the iterations solved with a kept factor (modified Newton)."""
 
     reason: str
     iterations: int
@@ -110,10 +151,18 @@ class NewtonReport:
     increments: list[float] = field(default_factory=list)
     message: str = ""
     worst: int = -1
+    kept_iterations: int = 0
 
     @property
     def converged(self) -> bool:
         return self.reason == CONVERGED
+
+    @property
+    def effort(self) -> int:
+        """The iterations in Newton iterations' worth: an iteration with a kept factor counts
+        :data:`KEPT_ITERATION_COST` (what the step-size control judges a step by, so that
+        modified Newton iterations neither stop the steps growing nor cut them)."""
+        return self.iterations - self.kept_iterations + math.ceil(self.kept_iterations * KEPT_ITERATION_COST)
 
 
 class NewtonFailure(SolverError):
@@ -126,13 +175,16 @@ class NewtonFailure(SolverError):
 
 def newton(evaluate: Callable[[np.ndarray], Evaluation], q0: np.ndarray,
            settings: NewtonSettings | None = None, solver: LinearSolver | None = None,
-           what: str = "coupled step", symmetric: bool = True) -> tuple[np.ndarray, Evaluation, NewtonReport]:
+           what: str = "coupled step", symmetric: bool = True,
+           kept: KeptTangent | None = None) -> tuple[np.ndarray, Evaluation, NewtonReport]:
     """Solve ``R(q) = 0`` from q0; ``evaluate(q)`` returns an :class:`Evaluation`.
 
     solver : factorises the tangents returned as scipy matrices (default: the direct solver
         chosen by size, symmetric indefinite when ``symmetric``, unsymmetric otherwise); a
         tangent returned as a :class:`TangentFactor` is solved by itself
     symmetric : the tangents are symmetric (only used for the default solver)
+    kept : the factor kept between iterations and solves when ``settings.reuse_tangent``
+        (updated in place; dropped when this solve fails)
 
     Returns (q, evaluation at q, report). Raises :class:`NewtonFailure` with the report
     when it does not converge (diverged, stalled, constitutive failure or a failed solve).
@@ -157,18 +209,36 @@ def newton(evaluate: Callable[[np.ndarray], Evaluation], q0: np.ndarray,
             report.reason = DIVERGED
             report.message = f"{what}: Newton diverged (scaled residual {ev.norm():.3g})"
             report.worst = _worst(ev)
+            _drop(kept)
             raise NewtonFailure(report)
+        # a kept factor serves the first half of the iterations only: the rest are Newton's
+        if s.reuse_tangent and kept is not None and kept.factor is not None and it <= s.max_iterations // 2:
+            moved = _kept_iteration(evaluate, q, ev, kept, s, what)
+            if moved is not None:
+                q, ev, dq = moved
+                report.kept_iterations += 1
+                report.history.append(ev.norms())
+                report.increments.append(float(np.abs(dq).max(initial=0.0)))
+                log.debug("%s: iteration %d (kept tangent) residual (N %.3e, T %.3e)", what, it, *ev.norms())
+                continue
         try:
-            dq = _direction(solver, ev.matrix, -ev.residual, what)
+            matrix = ev.matrix
+            dq = _direction(solver, matrix, -ev.residual, what)
         except SolverError as exc:
             report.reason, report.message = LINEAR, f"{what}: {exc}"
             report.worst = _worst(ev)
+            _drop(kept)
             raise NewtonFailure(report) from None
+        if kept is not None:
+            kept.fresh += 1
+            if s.reuse_tangent and not sp.issparse(matrix):
+                kept.factor, kept.uses = matrix, 0
         step, trial, failure = _line_search(evaluate, q, dq, ev, s)
         if trial is None:
             report.reason = CONSTITUTIVE
             report.message = f"{what}: {failure}"
             report.worst = _worst(ev)
+            _drop(kept)
             raise NewtonFailure(report)
         q = q + step * dq
         ev = trial
@@ -180,9 +250,38 @@ def newton(evaluate: Callable[[np.ndarray], Evaluation], q0: np.ndarray,
         return q, ev, report
     report.reason = STALLED
     report.worst = _worst(ev)
+    _drop(kept)
     report.message = (f"{what}: no convergence in {s.max_iterations} Newton iterations (scaled residual "
                       f"{ev.norm():.3g} > {s.tol:g})")
     raise NewtonFailure(report)
+
+
+def _kept_iteration(evaluate, q: np.ndarray, ev: Evaluation, kept: KeptTangent, s: NewtonSettings, what: str):
+    """One modified Newton iteration with the kept factor: (q, evaluation, increment) when its
+    full step decreases the scaled residual norm, else None (the factor is dropped and the
+    caller takes a Newton iteration from the same point). A contraction weaker than
+    ``s.reuse_contraction``, or the factor's ``s.reuse_max``-th use, also drops it, after
+    the step is taken."""
+    try:
+        dq = kept.factor.solve(-ev.residual, what=what)
+        trial = evaluate(q + dq)
+    except (SolverError, ConstitutiveError):
+        kept.drop()
+        return None
+    n, n0 = trial.norm(), ev.norm()
+    if not (np.isfinite(n) and n <= (1.0 - 1e-4) * n0):
+        kept.drop()
+        return None
+    kept.uses += 1
+    kept.reused += 1
+    if n > s.reuse_contraction * n0 or kept.uses >= s.reuse_max:
+        kept.drop()
+    return q + dq, trial, dq
+
+
+def _drop(kept: KeptTangent | None) -> None:
+    if kept is not None:
+        kept.drop()
 
 
 def _direction(solver: LinearSolver, tangent: sp.spmatrix | TangentFactor, rhs: np.ndarray,
