@@ -3,7 +3,8 @@
 A short copper bar hits the rigid wall at 60 m/s (implicit dynamics, plastic at the face,
 adaptive steps allowed to grow, heat of plastic flow): killed after its first checkpoint,
 then ``lmesim run CASE --out DIR --restart``; history.csv and the metrics equal those of
-an uninterrupted run to round-off (rtol 1e-10). The checkpoint carries the unknowns,
+an uninterrupted run to round-off (rtol 1e-10), with Newton and with kept factors
+(``solver.reuse_tangent``). The checkpoint carries the unknowns,
 velocities, accelerations, material-point state, the energy sums and the next step size.
 """
 
@@ -83,9 +84,12 @@ def _history(out: Path) -> tuple[list[str], np.ndarray]:
     return rows[0], np.array([[float(v) for v in r] for r in rows[1:]])
 
 
-def test_sigkill_then_restart_gives_the_uninterrupted_results(tmp_path):
+@pytest.mark.parametrize("solver", ["", "[solver]\nreuse_tangent = true\n"], ids=["default", "kept_tangent"])
+def test_sigkill_then_restart_gives_the_uninterrupted_results(tmp_path, solver):
+    """With kept factors too (modified Newton iterations across steps): a checkpoint drops the
+    factor, so the run and the restart both start the next step from a fresh tangent."""
     case = tmp_path / "case.toml"
-    case.write_text(CASE)
+    case.write_text(CASE + solver)
     ref = tmp_path / "reference"
     assert main(["run", str(case), "--out", str(ref), "--no-progress"]) == 0
     killed = tmp_path / "killed"
