@@ -160,6 +160,41 @@ def test_single_precision_is_refined_to_the_tolerance():
     assert np.abs(x - x_ref).max() <= 1e-8 * np.abs(x_ref).max()
 
 
+@needs_pardiso
+def test_a_double_pardiso_solve_is_refined_only_when_its_check_fails(monkeypatch):
+    """PARDISO's own refinement is off (iparm(8) = 0: no extra solve on every call); a solve whose
+    residual check fails (here: its first raw solution perturbed by 1e-3) is refined by the
+    factor and passes, with one more raw solve; an accurate one takes a single raw solve."""
+    from lmesim.solvers.reduction import ReducedFactor
+
+    pattern, T = _structure(), _constraints()
+    k = _values(pattern, True, 1)
+    kq = (T.T @ k @ T).tocsc()
+    rt = ReducedTangent(pattern.indptr, pattern.indices, N, T, solver="pardiso")
+    assert rt._handle.iparm(8) == 0
+    factor = rt.factorize(k.data)
+    rhs = np.linspace(-1.0, 2.0, rt.n)
+    x_ref = spla.spsolve(kq, rhs)
+    real = ReducedFactor._raw_solve
+    calls = []
+
+    def counted(self, b):
+        calls.append(1)
+        return real(self, b)
+    monkeypatch.setattr(ReducedFactor, "_raw_solve", counted)
+    x = factor.solve(rhs)
+    assert len(calls) == 1 and np.abs(x - x_ref).max() <= 1e-10 * np.abs(x_ref).max()
+
+    def perturbed_first(self, b):
+        calls.append(1)
+        y = real(self, b)
+        return y * (1.0 + 1e-3) if len(calls) == 1 else y
+    calls.clear()
+    monkeypatch.setattr(ReducedFactor, "_raw_solve", perturbed_first)
+    x = factor.solve(rhs)
+    assert len(calls) == 2 and np.abs(x - x_ref).max() <= 1e-10 * np.abs(x_ref).max()
+
+
 def test_solver_objects_choose_the_backend(monkeypatch):
     pattern, T = _structure(), _constraints()
     ip, ix = pattern.indptr, pattern.indices

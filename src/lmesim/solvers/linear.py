@@ -263,6 +263,9 @@ class PardisoHandle:
     ordering : ``iparm(2)``, :data:`PARDISO_ORDERING` by default
     single : factorise and solve in single precision (``iparm(28) = 1``; half the factor's memory
         and about 40 % less factorisation time here; the caller refines in double)
+    refinement_steps : ``iparm(8)``, PARDISO's iterative refinement steps per solve (None: MKL's
+        default, 2 for the symmetric indefinite type, each a further solve and product); 0 for a
+        caller that checks each solve's residual and refines only where it is needed
 
     The analysis is made by the first :meth:`factorize` (phase 12), from its values: for the
     symmetric types it depends on the structure only; for the nonsymmetric type MKL's default
@@ -274,7 +277,7 @@ class PardisoHandle:
     """
 
     def __init__(self, indptr: np.ndarray, indices: np.ndarray, matrix_type: int,
-                 ordering: int | None = None, single: bool = False):
+                 ordering: int | None = None, single: bool = False, refinement_steps: int | None = None):
         n = len(indptr) - 1
         ia = np.ascontiguousarray(indptr, dtype=np.int32)
         ja = np.ascontiguousarray(indices, dtype=np.int32)
@@ -303,6 +306,8 @@ class PardisoHandle:
         self._iparm[0] = 1  # the values below, not the defaults
         self._iparm[1] = PARDISO_ORDERING if ordering is None else int(ordering)
         self._iparm[27] = int(self.single)
+        if refinement_steps is not None:
+            self._iparm[7] = int(refinement_steps)
         self._iparm[34] = 1  # zero-based ia, ja
         self._analysed = False
         self._a: np.ndarray | None = None

@@ -46,6 +46,13 @@ NEWTON_RESIDUAL_TOL = 1e-6
 #: Iterative-refinement steps (in double precision) of a single-precision PARDISO factor.
 SINGLE_REFINEMENT_STEPS = 3
 
+#: Iterative-refinement steps of a double-precision PARDISO solve whose residual check fails.
+#: PARDISO's own refinement (``iparm(8)``, 2 steps on every solve by default for the symmetric
+#: indefinite type, each a further solve) is off: on the 9,866-unknown coupled tangent an
+#: unrefined solve already has a relative residual of 1.6e-16 and changes the direction by 1e-14,
+#: and the solve takes a third of the time.
+DOUBLE_REFINEMENT_STEPS = 2
+
 
 def pattern_data(indptr: np.ndarray, indices: np.ndarray, matrix: sp.spmatrix) -> np.ndarray:
     """The values (nnz,) of ``matrix`` in the CSR structure (indptr, indices), for terms assembled
@@ -208,7 +215,8 @@ class ReducedTangent:
         self.ordering = ordering
         self.single = bool(single) and self.backend == "pardiso"
         if self.backend == "pardiso":
-            self._handle = PardisoHandle(pointer, index, self.matrix_type, ordering=ordering, single=self.single)
+            self._handle = PardisoHandle(pointer, index, self.matrix_type, ordering=ordering, single=self.single,
+                                         refinement_steps=None if self.single else 0)
 
     # -- construction helpers --------------------------------------------------------------
     def _choose_backend(self, solver, nq: int) -> str:
@@ -263,7 +271,8 @@ class ReducedTangent:
     def _double_handle(self) -> PardisoHandle:
         """A double-precision PARDISO handle on the same structure (the fallback of ``single``)."""
         if self._double is None:
-            self._double = PardisoHandle(self.pointer, self.index, self.matrix_type, ordering=self.ordering)
+            self._double = PardisoHandle(self.pointer, self.index, self.matrix_type, ordering=self.ordering,
+                                         refinement_steps=0)
         return self._double
 
     # -- values ----------------------------------------------------------------------------
@@ -433,7 +442,13 @@ class ReducedFactor:
             raise SolverError(f"{what}: {exc}") from None
         if not np.all(np.isfinite(y)):
             raise SolverError(f"{what}: the solution is not finite (singular or ill-posed system)")
-        err, _ = self._relative_residual(b, y, tol)
+        err, res = self._relative_residual(b, y, tol)
+        if err > tol and self._handle is not None and not self._handle.single:
+            for _ in range(DOUBLE_REFINEMENT_STEPS):  # PARDISO refines no solve itself (iparm(8) = 0)
+                y = y + self._raw_solve(res)
+                err, res = self._relative_residual(b, y, tol)
+                if not np.isfinite(err) or err <= tol:
+                    break
         if err > tol:
             raise SolverError(f"{what}: linear solve residual {err:.2e} (relative) exceeds {tol:g}: "
                               "the system is singular or too ill-conditioned")
