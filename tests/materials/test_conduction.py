@@ -55,3 +55,28 @@ def test_the_update_returns_the_conduction_term_of_the_pointwise_potential():
     res = update.evaluate(store, np.broadcast_to(np.eye(3), (2, 3, 3)), np.full(2, 500.0), 0.1, grad_T=g)
     np.testing.assert_allclose(res.conduction.flux, -mat.conductivity_W_mK * g, rtol=1e-14)
     assert update.evaluate(store, np.broadcast_to(np.eye(3), (2, 3, 3)), np.full(2, 500.0), 0.1).conduction is None
+
+
+def test_the_update_keeps_the_start_conductivity_only_while_the_step_start_is_unchanged():
+    """ConstitutiveUpdate computes k(T_n) J C^-1 once a step; after the store's F_prev or T_prev
+    change in place (a commit), the conduction terms are those of the new start, as
+    conduction_terms gives them."""
+    from lmesim.core.fields import FieldStore
+    from lmesim.materials import ConstitutiveUpdate, preset
+
+    update = ConstitutiveUpdate(preset("P265GH_johnson_cook_tables"))
+    store = FieldStore(3)
+    update.init_state(store, 600.0)
+    rng = np.random.default_rng(4)
+    F = np.eye(3) + 0.01 * rng.standard_normal((3, 3, 3))
+    g = np.zeros((3, 3))
+    g[:, :2] = rng.standard_normal((3, 2)) * 1e4
+    first = update.evaluate(store, F, np.full(3, 601.0), 0.1, g).conduction
+    store["F_prev"][:] = F  # committed in place: same arrays, new contents
+    store["T_prev"][:] = [650.0, 700.0, 750.0]
+    second = update.evaluate(store, F, np.full(3, 601.0), 0.1, g).conduction
+    k = update.material.conductivity_W_mK
+    expected = conduction_terms(g, store["F_prev"], store["T_prev"], k, 0.1)
+    np.testing.assert_allclose(second.block, expected.block, rtol=1e-14, atol=0.0)
+    np.testing.assert_allclose(second.value, expected.value, rtol=1e-14, atol=0.0)
+    assert np.abs(second.block - first.block).max() > 1e-3 * np.abs(first.block).max()

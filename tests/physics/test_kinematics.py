@@ -28,7 +28,9 @@ def _body(kind, correction):
 
 @pytest.mark.parametrize("kind", ["planar", "axisymmetric"])
 @pytest.mark.parametrize("correction", [False, "symmetric"])
-def test_forces_and_tangent_are_the_derivatives_of_the_discrete_energy(kind, correction):
+@pytest.mark.parametrize("compiled", [False, True], ids=["numpy", "numba"])
+def test_forces_and_tangent_are_the_derivatives_of_the_discrete_energy(kind, correction, compiled):
+    """Both internal-force kernels (the numba scatter the coupled body uses, and its numpy twin)."""
     bb = _body(kind, correction)
     disc = bb.disc
     update = ConstitutiveUpdate(preset("P265GH_johnson_cook"))
@@ -42,7 +44,7 @@ def test_forces_and_tangent_are_the_derivatives_of_the_discrete_energy(kind, cor
     def energy_and_force(pos):
         res = update.evaluate(store, deformation_gradient(bb, pos), T, DT)
         assert np.all(res.status == 0)
-        return float(disc.points.weight @ res.value), internal_force(bb, res.P), res
+        return float(disc.points.weight @ res.value), internal_force(bb, res.P, compiled), res
 
     E0, f, res = energy_and_force(x)
     assert np.mean(res.dp > 0) > 0.5  # mostly plastic points

@@ -558,16 +558,19 @@ class Thermomechanical(CoupledOutputs):
         return f"{name} of node {node}, X = ({', '.join(f'{v:.4g}' for v in x)}) m"
 
     def check_support(self, acc) -> None:
-        """A quasi-static part held only by contact must stay on a plane: one that has left every plane
-        (no node pressing, none bonded) is free, and its steps would drift (SolverError)."""
+        """A quasi-static part held only by contact must press on a plane: one with no node pressing
+        and none bonded is free, and its steps would drift (SolverError). A node merely touching a
+        plane at zero force does not hold it (only the active set's stiffness at zero gap does, and
+        whether round-off leaves it touching or a nanometre off decided the outcome), and a force
+        below the Newton tolerance of the force residual is round-off, not support."""
         if not self._contact_held or self.problem.dynamic:
             return
         states = acc.state.terms
-        touching = 1e-6 * float(np.ptp(self.disc.nodes, axis=0).max())  # m: a node this close still rests on it
+        pressing = self.problem.newton_settings.tol * self.body.force_floor  # N
         for term in self._contact_terms():
             ts = states.get(term.name, {})
-            if (np.any(np.asarray(ts.get("force_N", 0.0)) != 0.0) or np.any(np.asarray(ts.get("bonded", 0.0)) > 0.0)
-                    or float(np.min(ts.get("gap_m", np.inf), initial=np.inf)) <= max(term.tolerance, touching)):
+            if (np.any(np.abs(np.asarray(ts.get("force_N", 0.0))) > pressing)
+                    or np.any(np.asarray(ts.get("bonded", 0.0)) > 0.0)):
                 return
         raise SolverError(f"at t = {acc.state.time_s:.6g} s the part has left every contact plane and nothing else "
                           "holds it (quasi-static): keep a force pressing it, or bond a weld's interface before "

@@ -282,3 +282,25 @@ def _mixed_pairs_2d(data, V, E, s0, s1, start_s, colmap, nbr, grad, hoop, scalar
         g1 = grad[eb, 1]
         data[start_s + col] += g0 * e00 + g1 * e01 + hoop[eb] * e0h
         data[start_s + col + 1] += g0 * e10 + g1 * e11
+
+
+@njit(cache=True)
+def scatter_point_stress(offsets, indices, test_grads, hoop, P, weight, n_nodes, d,
+                         axisymmetric):  # pragma: no cover - compiled
+    """Nodal forces (n_nodes, d) ``sum_p w_p [P_iK G_aK + (axisymmetric, i = 0) P_33 N_a / R]``
+    from the point stresses P (m, 3, 3) through the points' CSR entries (offsets (m + 1,),
+    indices (nnz,)), test gradients (nnz, d) and hoop factors (nnz,): eq. 2.69a. Serial: one
+    pass over the entries, a few flops each (the numpy twin builds (nnz, d) temporaries)."""
+    out = np.zeros((n_nodes, d))
+    for p in range(offsets.size - 1):
+        w = weight[p]
+        for e in range(offsets[p], offsets[p + 1]):
+            a = indices[e]
+            for i in range(d):
+                s = 0.0
+                for k in range(d):
+                    s += P[p, i, k] * test_grads[e, k]
+                out[a, i] += w * s
+            if axisymmetric:
+                out[a, 0] += w * P[p, 2, 2] * hoop[e]
+    return out

@@ -78,8 +78,19 @@ def conduction_terms(grad_T: np.ndarray, F_n: np.ndarray, T_n: np.ndarray, condu
         then evaluated at T_n
     dt : step, s
     """
+    return conduction_terms_at(grad_T, start_conductivity(F_n, T_n, conductivity), T_n, dt)
+
+
+def start_conductivity(F_n: np.ndarray, T_n: np.ndarray, conductivity: float | np.ndarray) -> np.ndarray:
+    """``k(T_n) J C^-1`` (m, 3, 3), W/(m K), at the start of the step: the pulled-back conductivity
+    of :func:`conduction_terms`, constant through a step's iterations."""
     k = conductivity_at(conductivity, T_n) if table_of(conductivity) is not None else conductivity
-    K = pulled_back_conductivity(F_n) * np.asarray(k, dtype=float).reshape(-1, 1, 1)
+    return pulled_back_conductivity(F_n) * np.asarray(k, dtype=float).reshape(-1, 1, 1)
+
+
+def conduction_terms_at(grad_T: np.ndarray, K: np.ndarray, T_n: np.ndarray, dt: float) -> ConductionTerms:
+    """:func:`conduction_terms` with the start-of-step conductivity ``K`` (m, 3, 3) of
+    :func:`start_conductivity` given."""
     KgT = np.einsum("mij,mj->mi", K, grad_T)
     value = -0.5 * dt * np.einsum("mi,mi->m", grad_T, KgT) / T_n
     return ConductionTerms(value=value, gradient=-dt * KgT / T_n[:, None], flux=-KgT,

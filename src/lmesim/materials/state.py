@@ -36,7 +36,7 @@ import numpy as np
 
 from lmesim.core.errors import SolverError
 from lmesim.core.fields import FieldStore
-from lmesim.materials.conduction import ConductionTerms, conduction_terms
+from lmesim.materials.conduction import ConductionTerms, conduction_terms_at, start_conductivity
 from lmesim.materials.material import Material
 from lmesim.materials.update import BAD_JACOBIAN, MODULI_VANISH, NOT_CONVERGED, update_many, update_serial
 
@@ -117,6 +117,7 @@ class ConstitutiveUpdate:
         #: the potential and the caller must add it (see :class:`UpdateResult`).
         self.explicit_heating = material.explicit_heating
         self._beta_tq = material.taylor_quinney_coefficient
+        self._start_k: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # (F_n, T_n, k J C^-1)
 
     def init_state(self, store: FieldStore, temperature_K: np.ndarray | float) -> None:
         """Attach the state fields: undeformed, no plastic strain, at the given temperature."""
@@ -135,6 +136,17 @@ class ConstitutiveUpdate:
         self._check(res, "initial state")
         store["rho_eta"][:] = res.rho_eta
         store["free_energy"][:] = res.free_energy
+
+    def _start_conductivity(self, store: FieldStore) -> np.ndarray:
+        """``k(T_n) J C^-1`` (m, 3, 3) of the step start, computed once a step: kept with copies of
+        the F_prev and T_prev it came from and compared with them entry by entry (the store is
+        committed in place, so its arrays' identity says nothing)."""
+        F_n, T_n = store["F_prev"], store["T_prev"]
+        kept = self._start_k
+        if kept is None or not (np.array_equal(kept[0], F_n) and np.array_equal(kept[1], T_n)):
+            kept = (F_n.copy(), T_n.copy(), start_conductivity(F_n, T_n, self.material.conductivity_W_mK))
+            self._start_k = kept
+        return kept[2]
 
     def evaluate(self, store: FieldStore, F: np.ndarray, T: np.ndarray, dt: float,
                  grad_T: np.ndarray | None = None) -> UpdateResult:
@@ -158,8 +170,8 @@ class ConstitutiveUpdate:
                self._elastic, *self._flow, np.ascontiguousarray(scale, dtype=float), P, A, dPdT, Fp, sc)
         conduction = None
         if grad_T is not None:
-            conduction = conduction_terms(np.asarray(grad_T, dtype=float).reshape(m, 3), store["F_prev"],
-                                          store["T_prev"], self.material.conductivity_W_mK, dt)
+            conduction = conduction_terms_at(np.asarray(grad_T, dtype=float).reshape(m, 3),
+                                             self._start_conductivity(store), store["T_prev"], dt)
         work = sc[:, 7] * sc[:, 8]
         heat = self._beta_tq * work if self.explicit_heating else sc[:, 6]
         return UpdateResult(value=sc[:, 0], P=P, A=A, dPdT=dPdT, dWdT=sc[:, 1], d2WdT2=sc[:, 2], Fp=Fp,

@@ -22,7 +22,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from lmesim.assembly.pattern import SparsityPattern
+from lmesim.assembly.scatter import scatter_point_stress
 from lmesim.basis.body import BodyBasis
+from lmesim.core.jit import use_numba
 
 
 def deformation_gradient(bb: BodyBasis, positions: np.ndarray) -> np.ndarray:
@@ -39,10 +41,19 @@ def deformation_gradient(bb: BodyBasis, positions: np.ndarray) -> np.ndarray:
     return F
 
 
-def internal_force(bb: BodyBasis, P: np.ndarray) -> np.ndarray:
-    """Nodal internal forces (n, d), N, from the first Piola-Kirchhoff stress P (m, 3, 3), Pa."""
+def internal_force(bb: BodyBasis, P: np.ndarray, compiled: bool | None = None) -> np.ndarray:
+    """Nodal internal forces (n, d), N, from the first Piola-Kirchhoff stress P (m, 3, 3), Pa.
+
+    compiled : the numba kernel (True) or its numpy twin (False); None: as :func:`use_numba`
+        chooses by size (a caller whose pattern chose numba passes its choice, as the coupled
+        body does: it evaluates the forces every iteration)
+    """
     sf = bb.sf
     d = sf.dim
+    if use_numba(sf.indices.size) if compiled is None else compiled:
+        return scatter_point_stress(sf.offsets, sf.indices, np.ascontiguousarray(bb.test_grads), bb.hoop,
+                                    np.ascontiguousarray(P, dtype=float), bb.disc.points.weight, sf.n_nodes, d,
+                                    bb.disc.kind == "axisymmetric")
     rows = sf.row_of_entry()
     w = bb.disc.points.weight[rows]
     out = np.zeros((sf.n_nodes, d))

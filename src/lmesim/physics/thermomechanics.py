@@ -259,7 +259,7 @@ class CoupledBody:
             value += res.conduction.value
             flux_coef = res.conduction.gradient[:, :d]  # d(-dt chi)/d(grad0 T), J/(m^2 K)
         residual = np.zeros(self.size)
-        forces = internal_force(bb, res.P)  # (n, d) N
+        forces = internal_force(bb, res.P, self.pattern.compiled)  # (n, d) N
         residual[self.u_dofs] = forces
         capacity_part = w[rows] * dWdT[rows] * sf.values
         conduction_part = w[rows] * np.einsum("ek,ek->e", flux_coef[rows], sf.grads)
