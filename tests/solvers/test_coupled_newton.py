@@ -50,7 +50,7 @@ dt_s = 1.0
 
 [solver]
 newton_tol = 1e-10
-reuse_tangent = false
+reuse_tangent = {reuse}
 max_iterations = {iterations}
 
 [[bc]]
@@ -67,9 +67,12 @@ z_m = {{times_s = [0.0, 1.0, 5.0], values = [0.0, {first}, 0.002]}}
 BASIN, ROUND_OFF = 0.05, 1e-10
 
 
-def _case(tmp_path, end=2.0, iterations=40, time="", first=1e-4, name="pull.toml", volumetric="nodal_patch"):
+def _case(tmp_path, end=2.0, iterations=40, time="", first=1e-4, name="pull.toml", volumetric="nodal_patch",
+          reuse="false"):
+    """The pull; Newton's own convergence is tested with a new tangent every iteration (reuse false)."""
     path = tmp_path / name
-    path.write_text(PULL.format(end=end, iterations=iterations, time=time, first=first, volumetric=volumetric))
+    path.write_text(PULL.format(end=end, iterations=iterations, time=time, first=first, volumetric=volumetric,
+                                reuse=reuse))
     return path
 
 

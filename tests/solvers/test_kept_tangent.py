@@ -4,13 +4,13 @@
   the iterations with the kept factor reach the same root to the same tolerance as Newton,
   with fewer tangents built, and every iteration with the kept factor shrinks the residual by
   at least ``reuse_contraction`` or drops the factor.
-* A kept factor whose full step does not decrease the residual (a factor taken far from the
-  current point, ``atan``) is discarded: the iteration is Newton's from the same point (without
-  that rule the test's solve diverges).
+* A kept factor whose full step does not shrink the residual by ``reuse_contraction`` (a factor
+  taken far from the current point, ``atan``) is refused: the iteration is Newton's from the
+  same point, and the refused try is counted.
 * The report's ``effort`` counts an iteration with the kept factor as a third.
 * On a real coupled step (the P265GH pull into plasticity) the converged state with the kept
-  factor agrees with Newton's within the Newton tolerance, with fewer factorisations; a
-  checkpoint drops the kept factor, so that the step after it starts from a fresh tangent.
+  factor agrees with Newton's within the Newton tolerance, with fewer factorisations; every
+  step starts from a fresh tangent.
 """
 
 from __future__ import annotations
@@ -21,6 +21,8 @@ import pytest
 from lmesim.app.runner import prepare
 from lmesim.io.case import load_case
 from lmesim.solvers.newton import CONVERGED, Evaluation, KeptTangent, NewtonReport, NewtonSettings, newton
+
+from .test_coupled_newton import _case
 
 
 class _DenseFactor:
@@ -74,7 +76,7 @@ def test_kept_iterations_reach_the_newton_root_with_fewer_tangents():
     assert rep_n.kept_iterations == 0 and len(built_newton) == rep_n.iterations - 1  # a tangent per step taken
     assert rep_k.kept_iterations >= 2 and len(built_kept) < len(built_newton)
     assert kept.fresh == len(built_kept) and kept.reused == rep_k.kept_iterations
-    # every iteration with the kept factor contracted by 0.25, or dropped the factor after it
+    # every iterate decreased the residual; those of the kept factor by 0.25 at least
     norms = [max(h) for h in rep_k.history]
     assert all(b < a for a, b in zip(norms, norms[1:], strict=False))
 
@@ -103,60 +105,27 @@ def test_a_kept_factor_that_does_not_decrease_the_residual_is_replaced_by_newton
     assert trials[1] == pytest.approx(1.5 - 10.0 * np.arctan(1.5))  # the kept step was tried,
     assert trials[2] == pytest.approx(1.5 - (1.0 + 1.5**2) * np.arctan(1.5))  # then Newton's full step from 1.5
     assert report.history[1][0] < np.arctan(1.5)  # and the first iterate taken decreased the residual
-    assert len(built) >= 1
+    assert len(built) >= 1 and report.kept_refused >= 1
 
 
-def test_effort_counts_a_kept_iteration_as_a_third():
+def test_effort_counts_a_kept_iteration_and_a_refused_try_as_a_third():
     assert NewtonReport(CONVERGED, 7, kept_iterations=6).effort == 1 + 2
     assert NewtonReport(CONVERGED, 4, kept_iterations=1).effort == 3 + 1
+    assert NewtonReport(CONVERGED, 4, kept_iterations=1, kept_refused=2).effort == 3 + 1
+    assert NewtonReport(CONVERGED, 4, kept_iterations=1, kept_refused=3).effort == 3 + 2
     assert NewtonReport(CONVERGED, 3).effort == 3
 
 
-PULL = """
-[case]
-name = "pull"
-analysis = "thermomechanical"
-
-[geometry]
-shape = "rz_section"
-r_outer_m = 0.005
-length_m = 0.02
-divisions = [3, 8]
-
-[material]
-preset = "P265GH_table_4_3"
-
-[time]
-end_s = 1.0
-dt_s = 0.1
-dt_max_s = 0.1
-
-[solver]
-newton_tol = 1e-10
-reuse_tangent = {reuse}
-
-[[bc]]
-type = "displacement"
-region = "z_min"
-z_m = 0.0
-
-[[bc]]
-type = "displacement"
-region = "z_max"
-z_m = {{times_s = [0.0, 1.0], values = [0.0, 4e-4]}}
-"""
-
-
-def _pull(tmp_path, reuse: bool):
-    path = tmp_path / f"pull_{reuse}.toml"
-    path.write_text(PULL.format(reuse=str(reuse).lower()))
-    return prepare(load_case(path))
+def _pull(tmp_path, reuse: str):
+    """The P265GH pull of test_coupled_newton.py, 0.1 s steps to 2 s (plastic from about 1 s)."""
+    path = _case(tmp_path, name=f"pull_{reuse}.toml", reuse=reuse)
+    return prepare(load_case(path, {"time": {"dt_s": 0.1, "dt_max_s": 0.1}}))
 
 
 def test_a_coupled_run_with_kept_factors_converges_to_newtons_states(tmp_path):
     runs = {}
     for reuse in (False, True):
-        a = _pull(tmp_path, reuse)
+        a = _pull(tmp_path, str(reuse).lower())
         steps = list(a.steps())
         runs[reuse] = (a, steps)
     (a_n, s_n), (a_k, s_k) = runs[False], runs[True]
@@ -171,14 +140,17 @@ def test_a_coupled_run_with_kept_factors_converges_to_newtons_states(tmp_path):
     assert a_k.problem.kept.fresh < a_n.problem.kept.fresh
 
 
-def test_a_checkpoint_drops_the_kept_factor(tmp_path):
-    a = _pull(tmp_path, True)
+def test_every_step_starts_from_a_fresh_tangent(tmp_path):
+    """A kept factor serves one step: the first iteration of every step builds a tangent (so a
+    run does not depend on when it was checkpointed, and a restart repeats it)."""
+    a = _pull(tmp_path, "true")
     steps = a.steps()
     next(steps)
-    step = next(steps)
-    assert a.problem.kept.factor is not None  # kept across steps
-    a.checkpoint_state(step)
-    assert a.problem.kept.factor is None
+    fresh = []
+    for _ in steps:
+        fresh.append(a.problem.kept.fresh)
+    assert all(b >= a_ + 1 for a_, b in zip([0] + fresh, fresh, strict=False))  # one per step at least
+    assert a.problem.kept.reused > 0
 
 
 def test_auto_keeps_factors_from_the_pardiso_size_on(tmp_path, monkeypatch):
@@ -186,12 +158,10 @@ def test_auto_keeps_factors_from_the_pardiso_size_on(tmp_path, monkeypatch):
     unknowns on: off for the small pull, on once the threshold is below its size."""
     from lmesim.analyses import thermomechanical
 
-    path = tmp_path / "pull_auto.toml"
-    path.write_text(PULL.format(reuse='"auto"'))
+    path = _case(tmp_path, name="pull_auto.toml", reuse='"auto"')
     small = prepare(load_case(path))
     assert small.problem.n_free < thermomechanical.REUSE_FROM_UNKNOWNS
     assert small.problem.newton_settings.reuse_tangent is False
     monkeypatch.setattr(thermomechanical, "REUSE_FROM_UNKNOWNS", small.problem.n_free)
     assert prepare(load_case(path)).problem.newton_settings.reuse_tangent is True
-    path.write_text(PULL.format(reuse="false"))
-    assert prepare(load_case(path)).problem.newton_settings.reuse_tangent is False
+    assert prepare(load_case(_case(tmp_path, name="pull_false.toml"))).problem.newton_settings.reuse_tangent is False

@@ -112,8 +112,8 @@ THERMAL = {
 }
 
 #: reduced unknowns from which ``reuse_tangent = "auto"`` keeps factors: the PARDISO size of the
-#: direct solver. Measured (docs/performance.md, "Modified Newton iterations"): 20-30 % less time per
-#: step at 3,192 and 9,999 unknowns, none at 891 (the shipped weld: 79 s against 81 s)
+#: direct solver. Measured (docs/performance.md, "Modified Newton iterations"): 35-38 % less time per
+#: step at 9,999 unknowns, 14 % at 3,192, 9 % on the necking test at 3,408, none at 891 (the weld)
 REUSE_FROM_UNKNOWNS = 2500
 
 
@@ -412,6 +412,10 @@ class Thermomechanical(CoupledOutputs):
                                                                                 definite=False))
             reuse = s["reuse_tangent"]
             problem.newton_settings.reuse_tangent = problem.n_free >= REUSE_FROM_UNKNOWNS if reuse == "auto" else reuse
+            if reuse == "auto":
+                log.debug("phase %r: solver.reuse_tangent = auto: %s (%d reduced unknowns; on from %d)", ph.name,
+                          "on" if problem.newton_settings.reuse_tangent else "off", problem.n_free,
+                          REUSE_FROM_UNKNOWNS)
             self._problems[ph.name] = problem
         self.use_phase(self.phases[0].name)
         t = case["time"]

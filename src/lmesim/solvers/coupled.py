@@ -234,8 +234,12 @@ class CoupledProblem:
         q = self.reduce(guess)
         what = f"step to t = {t1:.6g} s"
         settings = self.newton_settings
-        total = kept_total = 0
+        total = kept_total = refused_total = 0
         history: list = []
+        # a kept factor serves the iterations of one step (its augmented-Lagrangian passes
+        # included): each step starts from a fresh tangent, so a run does not depend on when
+        # it was checkpointed and a restart repeats it exactly
+        self.kept.drop()
         for _pass in range(MAX_AUGMENTATIONS + 1):
             try:
                 q, ev, report = newton(evaluate, q, settings, self.solver, what=what, symmetric=self.symmetric,
@@ -243,9 +247,11 @@ class CoupledProblem:
             except NewtonFailure as exc:
                 exc.report.iterations += total
                 exc.report.kept_iterations += kept_total
+                exc.report.kept_refused += refused_total
                 raise
             total += report.iterations
             kept_total += report.kept_iterations
+            refused_total += report.kept_refused
             history += report.history
             z1, values, r = ev.payload
             try:
@@ -264,7 +270,8 @@ class CoupledProblem:
                              message=f"{what}: the augmented Lagrangian did not bring the penetration below its "
                                      f"tolerance in {total} Newton iterations")
             raise NewtonFailure(report)
-        report = replace(report, iterations=total, history=history, kept_iterations=kept_total)
+        report = replace(report, iterations=total, history=history, kept_iterations=kept_total,
+                         kept_refused=refused_total)
         return self._commit(state, ctx, preps, z1, values, r), report, self._body_terms(values)
 
     def _body_terms(self, values: list) -> BodyTerms:
@@ -351,12 +358,8 @@ class CoupledProblem:
     # -- checkpoints ---------------------------------------------------------------------
     def checkpoint(self, state: CoupledState) -> dict[str, Any]:
         """Everything a restart needs from ``state``: dofs, rates, energies, every material-point
-        field and every term's state (named ``term.<term>.<key>``), by construction.
-
-        The factor kept for modified Newton iterations is not state: it is dropped here, so
-        that the step after a checkpoint starts from a fresh tangent both in the running
-        process and in a restart from this checkpoint (which then repeats the run exactly)."""
-        self.kept.drop()
+        field and every term's state (named ``term.<term>.<key>``), by construction. The factor
+        kept for modified Newton iterations is not state: it serves one step only (:meth:`step`)."""
         out: dict[str, Any] = {"z": state.z, "v": state.v, "a": state.a, "time_s": float(state.time_s),
                                "last_dt_s": float(state.last_dt)}
         for name in state.store.names():

@@ -48,13 +48,13 @@ class NewtonSettings:
     factor over the first iterate that counts as divergence.
 
     reuse_tangent : keep a factorised tangent for later iterations (a modified Newton
-        iteration: residual and solve, no assembly and no factorisation) while each such
-        iteration shrinks the scaled residual norm by at least ``reuse_contraction``; an
-        iteration with the kept factor that does not decrease the norm is discarded and
-        replaced by a Newton iteration at the same point, so the converged point is judged by
-        the same residual test either way. Only a tangent returned as a
+        iteration: residual and solve, no assembly and no factorisation): an iteration with the
+        kept factor is taken when its full step shrinks the scaled residual norm by at least
+        ``reuse_contraction``; otherwise its trial is discarded (a refused try), the factor
+        dropped and a Newton iteration taken from the same point, so the converged point is
+        judged by the same residual test either way. Only a tangent returned as a
         :class:`TangentFactor` is kept (it needs a :class:`KeptTangent` from the caller).
-    reuse_contraction : the largest ratio of successive norms at which the factor stays kept
+    reuse_contraction : the largest ratio of successive norms at which a kept step is taken
     reuse_max : iterations one factor serves before a fresh tangent is built
     """
 
@@ -143,7 +143,9 @@ class NewtonReport:
     iterations; history : [(mechanical, thermal)] scaled residual norms per iterate;
     increments : largest entry of each accepted Newton increment; message : why it stopped
     (failures); worst : index of the reduced unknown with the largest scaled residual;
-    kept_iterations : how many of the iterations solved with a kept factor (modified Newton)."""
+    kept_iterations : how many of the iterations solved with a kept factor (modified Newton);
+    kept_refused : tries with the kept factor whose step was refused (each a residual
+    evaluation and a solve, not an iteration)."""
 
     reason: str
     iterations: int
@@ -152,6 +154,7 @@ class NewtonReport:
     message: str = ""
     worst: int = -1
     kept_iterations: int = 0
+    kept_refused: int = 0
 
     @property
     def converged(self) -> bool:
@@ -159,10 +162,12 @@ class NewtonReport:
 
     @property
     def effort(self) -> int:
-        """The iterations in Newton iterations' worth: an iteration with a kept factor counts
-        :data:`KEPT_ITERATION_COST` (what the step-size control judges a step by, so that
-        modified Newton iterations neither stop the steps growing nor cut them)."""
-        return self.iterations - self.kept_iterations + math.ceil(self.kept_iterations * KEPT_ITERATION_COST)
+        """The step's work in Newton iterations' worth: an iteration with a kept factor, and a
+        refused try with it, each count :data:`KEPT_ITERATION_COST` (what the step-size control
+        judges a step by, so that modified Newton iterations neither stop the steps growing nor
+        cut them)."""
+        kept = self.kept_iterations + self.kept_refused
+        return self.iterations - self.kept_iterations + math.ceil(kept * KEPT_ITERATION_COST)
 
 
 class NewtonFailure(SolverError):
@@ -200,6 +205,9 @@ def newton(evaluate: Callable[[np.ndarray], Evaluation], q0: np.ndarray,
         raise NewtonFailure(report) from None
     first = ev.norm()
     report.history.append(ev.norms())
+    # whether the last iteration shrank the residual by s.reuse_contraction; a factor handed in
+    # (from the previous augmented-Lagrangian pass of the step) is tried once
+    contracting = kept is not None and kept.factor is not None
     for it in range(1, s.max_iterations + 1):
         report.iterations = it
         if ev.norm() <= s.tol:
@@ -211,10 +219,16 @@ def newton(evaluate: Callable[[np.ndarray], Evaluation], q0: np.ndarray,
             report.worst = _worst(ev)
             _drop(kept)
             raise NewtonFailure(report)
-        # a kept factor serves the first half of the iterations only: the rest are Newton's
-        if s.reuse_tangent and kept is not None and kept.factor is not None and it <= s.max_iterations // 2:
+        # a kept factor is tried after an iteration that contracted the residual as a kept step
+        # must (where Newton itself converges slowly, at the onset of plastic flow, a kept step is
+        # refused, a residual and a solve wasted), and in the first half of the iterations only
+        if (s.reuse_tangent and kept is not None and kept.factor is not None and contracting
+                and it <= s.max_iterations // 2):
             moved = _kept_iteration(evaluate, q, ev, kept, s, what)
-            if moved is not None:
+            if moved is None:
+                report.kept_refused += 1
+                log.debug("%s: iteration %d: the kept tangent's step refused, a new tangent", what, it)
+            else:
                 q, ev, dq = moved
                 report.kept_iterations += 1
                 report.history.append(ev.norms())
@@ -241,6 +255,7 @@ def newton(evaluate: Callable[[np.ndarray], Evaluation], q0: np.ndarray,
             _drop(kept)
             raise NewtonFailure(report)
         q = q + step * dq
+        contracting = trial.norm() <= s.reuse_contraction * ev.norm()
         ev = trial
         report.history.append(ev.norms())
         report.increments.append(float(step * np.abs(dq).max(initial=0.0)))
@@ -258,10 +273,10 @@ def newton(evaluate: Callable[[np.ndarray], Evaluation], q0: np.ndarray,
 
 def _kept_iteration(evaluate, q: np.ndarray, ev: Evaluation, kept: KeptTangent, s: NewtonSettings, what: str):
     """One modified Newton iteration with the kept factor: (q, evaluation, increment) when its
-    full step decreases the scaled residual norm, else None (the factor is dropped and the
-    caller takes a Newton iteration from the same point). A contraction weaker than
-    ``s.reuse_contraction``, or the factor's ``s.reuse_max``-th use, also drops it, after
-    the step is taken."""
+    full step shrinks the scaled residual norm by ``s.reuse_contraction`` at least, else None
+    (the factor is dropped and the caller takes a Newton iteration from the same point: a weak
+    kept step, taken, leaves Newton a worse start and its line search cuts, measured on the
+    necking test). The factor's ``s.reuse_max``-th use drops it too, after the step."""
     try:
         dq = kept.factor.solve(-ev.residual, what=what)
         trial = evaluate(q + dq)
@@ -269,12 +284,12 @@ def _kept_iteration(evaluate, q: np.ndarray, ev: Evaluation, kept: KeptTangent, 
         kept.drop()
         return None
     n, n0 = trial.norm(), ev.norm()
-    if not (np.isfinite(n) and n <= (1.0 - 1e-4) * n0):
+    if not (np.isfinite(n) and n <= s.reuse_contraction * n0):
         kept.drop()
         return None
     kept.uses += 1
     kept.reused += 1
-    if n > s.reuse_contraction * n0 or kept.uses >= s.reuse_max:
+    if kept.uses >= s.reuse_max:
         kept.drop()
     return q + dq, trial, dq
 
