@@ -22,8 +22,9 @@ _BLOCKS = 64
 
 @njit(cache=True, parallel=True)
 def scatter_patch_blocks(indptr, indices, patch_offsets, patch_nodes, node_ptr, node_patches, node_entries,
-                         bvec, tvec, H, stride, u_off, T_off, with_T):  # pragma: no cover - compiled
-    """Data (nnz,) of ``sum_c B_c^T H_c B_c`` (u-u) and ``B_c^T T_c + T_c^T B_c`` (u-T, T-u).
+                         bvec, tvec, H, stride, u_off, T_off, with_T, data):  # pragma: no cover - compiled
+    """Add ``sum_c B_c^T H_c B_c`` (u-u) and ``B_c^T T_c + T_c^T B_c`` (u-T, T-u) to ``data`` (nnz,)
+    in place (the body's point blocks, already there: no second array and no sum of the two).
 
     Parameters
     ----------
@@ -34,11 +35,11 @@ def scatter_patch_blocks(indptr, indices, patch_offsets, patch_nodes, node_ptr, 
     tvec : (E, r) the u-T coefficients of each patch entry's node (unused unless ``with_T``)
     H : (P, r, r) the patch curvature in its moments
     u_off, T_off : offsets of the displacement and temperature fields in a node's dofs
+    data : (nnz,) the pattern's values, added to
     """
     n = node_ptr.shape[0] - 1
     r = bvec.shape[1]
     d = bvec.shape[2]
-    data = np.zeros(indices.shape[0])
     nblocks = max(1, min(n, _BLOCKS))
     for blk in prange(nblocks):
         colmap = np.empty(indptr.shape[0] // stride + 1, dtype=np.int32)
@@ -78,4 +79,3 @@ def scatter_patch_blocks(indptr, indices, patch_offsets, patch_nodes, node_ptr, 
                             for k in range(r):
                                 acc += tvec[ea, k] * bvec[eb, k, jj]
                             data[pos + u_off + jj] += acc
-    return data

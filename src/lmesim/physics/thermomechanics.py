@@ -279,8 +279,8 @@ class CoupledBody:
             return self._tangent_data(terms.update, self.weight)
         self.averaging.apply_tangent(terms.update, terms.patch)
         data = self._tangent_data(terms.update, self.weight)
-        data += self.averaging.patch_data(self.pattern, terms.patch, self.dofmap.offset("u"),
-                                          self.dofmap.offset("T"))
+        self.averaging.patch_data(self.pattern, terms.patch, self.dofmap.offset("u"), self.dofmap.offset("T"),
+                                  out=data)
         return data
 
     def _tangent_data(self, res: UpdateResult, w: np.ndarray) -> np.ndarray:

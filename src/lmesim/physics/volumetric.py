@@ -241,15 +241,18 @@ class VolumeAveraging:
                             res.dPdT, res.d2WdT2)
         terms.tangent_applied = True
 
-    def patch_data(self, pattern, terms: PatchTerms, u_off: int, T_off: int) -> np.ndarray:
-        """The patches' rank-r blocks as data (nnz,) of ``pattern`` (which must hold the patch pairs)."""
+    def patch_data(self, pattern, terms: PatchTerms, u_off: int, T_off: int,
+                   out: np.ndarray | None = None) -> np.ndarray:
+        """The patches' rank-r blocks as data (nnz,) of ``pattern`` (which must hold the patch pairs),
+        added to ``out`` in place when given (and returned)."""
         pa = self.patches
         with_T = terms.tvec is not None
         tvec = terms.tvec if with_T else np.zeros((pa.nodes.size, pa.rank))
-        return scatter_patch_blocks(pattern.indptr, pattern.indices, pa.offsets, pa.nodes, *pa.transpose,
-                                    np.ascontiguousarray(terms.bvec),
-                                    np.ascontiguousarray(tvec), np.ascontiguousarray(terms.H),
-                                    pattern.dofmap.stride, u_off, T_off, with_T)
+        data = np.zeros(pattern.indices.size) if out is None else out
+        scatter_patch_blocks(pattern.indptr, pattern.indices, pa.offsets, pa.nodes, *pa.transpose,
+                             np.ascontiguousarray(terms.bvec), np.ascontiguousarray(tvec),
+                             np.ascontiguousarray(terms.H), pattern.dofmap.stride, u_off, T_off, with_T, data)
+        return data
 
 
 # -- small strain (linear elasticity) ----------------------------------------------------------
