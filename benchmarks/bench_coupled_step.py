@@ -97,8 +97,8 @@ def main() -> None:
                         help="modified Newton iterations with a kept factor (solver.reuse_tangent; default: the "
                              "case's)")
     parser.add_argument("--reuse-contraction", type=float, default=None,
-                        help="largest ratio of successive residual norms that keeps the factor (default: "
-                             "the case's)")
+                        help="largest ratio of successive residual norms at which a kept tangent's step is "
+                             "taken (default: the case's)")
     args = parser.parse_args()
     t0 = time.perf_counter()
     if args.case is not None:

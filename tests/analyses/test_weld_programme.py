@@ -152,7 +152,9 @@ def test_steps_follow_the_temperature_change(tmp_path):
 
 def test_a_weld_released_without_a_bond_stops_and_says_why(tmp_path):
     """The short weld of the restart test without bond_from_s: after the release nothing holds the part (only
-    the plane did), and a quasi-static run of a free part would drift; the run fails naming the cause."""
+    the plane did), and a quasi-static run of a free part would drift; the run fails naming the cause
+    once the part has left the plane, or, while it still rests on it at zero force, completes without
+    having moved."""
     import sys
     from pathlib import Path
 
@@ -164,5 +166,28 @@ def test_a_weld_released_without_a_bond_stops_and_says_why(tmp_path):
     path = tmp_path / "unbonded.toml"
     path.write_text(text)
     summary = lmesim.run_case(path, tmp_path / "unbonded")
+    if summary["status"] == "completed":
+        # the released part may also rest on the plane, untouched, to the end of this short cooling
+        # (whether round-off leaves a node at zero gap or lifts it decides): then it must not have moved
+        import csv
+        with open(tmp_path / "unbonded" / "history.csv") as f:
+            rows = list(csv.DictReader(f))
+        released = [float(r["upset_mm"]) for r in rows if float(r["time_s"]) >= 3.5 - 1e-9]
+        assert released and max(released) - min(released) < 1e-3, released  # mm: no drift (it was 37 mm)
+        return
     assert summary["status"] == "failed", summary["metrics"].get("upset_mm")
     assert "left every contact plane" in summary["message"] and "bond_from_s" in summary["message"]
+
+
+def test_a_part_resting_on_the_plane_at_zero_force_is_still_held(tmp_path):
+    """The stepper lands on a force table's zero knot, where the contact force is exactly 0: the part
+    rests on the plane (zero gap) and is held, not free (upsetting_contact_phases unloaded to zero
+    at 1 s, then held by the displacement phase)."""
+    from lmesim.app.cli import main
+
+    out = tmp_path / "unloaded"
+    assert main(["run", "upsetting_contact_phases", "--out", str(out), "--no-progress",
+                 "--set", "output.plots=false", "--set", "bc[ram].force_N.times_s=[0, 0.5, 1.0]",
+                 "--set", "bc[ram].force_N.values=[0, -4e4, 0]"]) == 0
+    import json
+    assert json.loads((out / "summary.json").read_text())["status"] == "completed"

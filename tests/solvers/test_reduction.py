@@ -194,6 +194,15 @@ def test_a_double_pardiso_solve_is_refined_only_when_its_check_fails(monkeypatch
     x = factor.solve(rhs)
     assert len(calls) == 2 and np.abs(x - x_ref).max() <= 1e-10 * np.abs(x_ref).max()
 
+    def inf_refinement(self, b):  # a refinement solve that breaks down must not pass
+        calls.append(1)
+        y = real(self, b)
+        return y * (1.0 + 1e-3) if len(calls) == 1 else np.full_like(y, np.inf)
+    calls.clear()
+    monkeypatch.setattr(ReducedFactor, "_raw_solve", inf_refinement)
+    with pytest.raises(SolverError, match="not finite"):
+        factor.solve(rhs)
+
 
 def test_solver_objects_choose_the_backend(monkeypatch):
     pattern, T = _structure(), _constraints()

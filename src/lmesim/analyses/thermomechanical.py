@@ -113,7 +113,8 @@ THERMAL = {
 
 #: reduced unknowns from which ``reuse_tangent = "auto"`` keeps factors: the PARDISO size of the
 #: direct solver. Measured (docs/performance.md, "Modified Newton iterations"): 35-38 % less time per
-#: step at 9,999 unknowns, 14 % at 3,192, 9 % on the necking test at 3,408, none at 891 (the weld)
+#: step at 9,999 unknowns, 14 % at 3,192, 9 % on the necking test at 3,408; none on the 891-unknown
+#: weld (measured with the first version, which also kept factors across steps)
 REUSE_FROM_UNKNOWNS = 2500
 
 
@@ -126,13 +127,14 @@ SOLVER = {
                       "[1e-14, 1e-3]", in_range(1e-14, 1e-3, closed=True)),
     "max_iterations": Key(int, 25, "Newton iterations per step before the step is cut", at_least(2)),
     "line_search": Key(bool, True, "backtracking line search on the residual norm"),
-    "reuse_tangent": Key((bool, str), "auto", "keep a factorised tangent across iterations and steps while each "
-                         "iteration with it shrinks the residual by reuse_contraction (a modified Newton iteration: "
-                         "residual and solve only; the same convergence test; docs/cases.md): true | false (a new "
-                         f"tangent every iteration) | \"auto\" (true from {REUSE_FROM_UNKNOWNS} unknowns, where "
-                         "assembly and factorisation outweigh the extra iterations)", _reuse_choice),
-    "reuse_contraction": Key(float, 0.25, "largest ratio of successive scaled residual norms at which the kept "
-                             "tangent stays kept, in (0, 1)", in_range(0.0, 1.0)),
+    "reuse_tangent": Key((bool, str), "auto", "keep a step's factorised tangent for its later iterations (a "
+                         "modified Newton iteration: residual and solve only; every step starts from a new tangent; "
+                         "the same convergence test; docs/cases.md): true | false (a new tangent every iteration) | "
+                         f"\"auto\" (true from {REUSE_FROM_UNKNOWNS} reduced unknowns, where assembly and "
+                         "factorisation outweigh the extra iterations)", _reuse_choice),
+    "reuse_contraction": Key(float, 0.25, "with reuse_tangent: a kept tangent's step is taken only when it shrinks "
+                             "the scaled residual norm to this fraction or less (and tried only after an iteration "
+                             "that did), in (0, 1)", in_range(0.0, 1.0)),
     "linear_solver": Key(str, "direct", f"solver of the symmetric indefinite tangent: {DIRECT_DOC}; auto is "
                          "direct (AMG needs a definite matrix)",
                          linear_solver_choice("auto", "direct", "superlu", "pardiso")),
@@ -562,19 +564,20 @@ class Thermomechanical(CoupledOutputs):
         return f"{name} of node {node}, X = ({', '.join(f'{v:.4g}' for v in x)}) m"
 
     def check_support(self, acc) -> None:
-        """A quasi-static part held only by contact must press on a plane: one with no node pressing
-        and none bonded is free, and its steps would drift (SolverError). A node merely touching a
-        plane at zero force does not hold it (only the active set's stiffness at zero gap does, and
-        whether round-off leaves it touching or a nanometre off decided the outcome), and a force
-        below the Newton tolerance of the force residual is round-off, not support."""
+        """A quasi-static part held only by contact must stay on a plane: one that has left every plane
+        (no node pressing, none bonded, none within touching distance) is free, and its steps would
+        drift (SolverError). A part resting on a plane at zero force (a force table through zero) is
+        still on it; a contact force below the Newton tolerance of the force residual is round-off."""
         if not self._contact_held or self.problem.dynamic:
             return
         states = acc.state.terms
+        touching = 1e-6 * float(np.ptp(self.disc.nodes, axis=0).max())  # m: a node this close still rests on it
         pressing = self.problem.newton_settings.tol * self.body.force_floor  # N
         for term in self._contact_terms():
             ts = states.get(term.name, {})
             if (np.any(np.abs(np.asarray(ts.get("force_N", 0.0))) > pressing)
-                    or np.any(np.asarray(ts.get("bonded", 0.0)) > 0.0)):
+                    or np.any(np.asarray(ts.get("bonded", 0.0)) > 0.0)
+                    or float(np.min(ts.get("gap_m", np.inf), initial=np.inf)) <= max(term.tolerance, touching)):
                 return
         raise SolverError(f"at t = {acc.state.time_s:.6g} s the part has left every contact plane and nothing else "
                           "holds it (quasi-static): keep a force pressing it, or bond a weld's interface before "

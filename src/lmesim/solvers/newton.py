@@ -164,8 +164,9 @@ class NewtonReport:
     def effort(self) -> int:
         """The step's work in Newton iterations' worth: an iteration with a kept factor, and a
         refused try with it, each count :data:`KEPT_ITERATION_COST` (what the step-size control
-        judges a step by, so that modified Newton iterations neither stop the steps growing nor
-        cut them)."""
+        judges a step by, so that modified Newton iterations count about what they cost; a step
+        may still take another path than Newton's, e.g. a first step of 14 iterations instead of 12
+        that crosses the control's slow_iterations)."""
         kept = self.kept_iterations + self.kept_refused
         return self.iterations - self.kept_iterations + math.ceil(kept * KEPT_ITERATION_COST)
 

@@ -449,7 +449,9 @@ class ReducedFactor:
                 err, res = self._relative_residual(b, y, tol)
                 if not np.isfinite(err) or err <= tol:
                     break
-        if err > tol:
+            if not np.all(np.isfinite(y)):
+                raise SolverError(f"{what}: the refined solution is not finite (singular or ill-posed system)")
+        if not err <= tol:  # NaN fails too
             raise SolverError(f"{what}: linear solve residual {err:.2e} (relative) exceeds {tol:g}: "
                               "the system is singular or too ill-conditioned")
         x = np.empty_like(y)
