@@ -61,7 +61,9 @@ FORMS: tuple[str, ...] = ("nodal_patch", "pointwise")
 #: the study's point count it is compared with)
 SENSITIVITY: tuple[tuple[str, tuple[int, int], int, dict, int], ...] = tuple(
     (f"dt 0.005 s ({p} pt)", (10, 20), p, {"time": {"dt_s": 0.005, "dt_max_s": 0.005}}, p) for p in (1, 3, 6)) + (
-    ("newton_tol 1e-11 (3 pt)", (10, 20), 3, {"solver": {"newton_tol": 1e-11}}, 3),
+    # 1e-10, a hundredth of the default: at 1e-11 the first step stalls near 1e-10 (the return map's and
+    # the patch projection's own tolerances), and whether it passes there turns on round-off
+    ("newton_tol 1e-10 (3 pt)", (10, 20), 3, {"solver": {"newton_tol": 1e-10}}, 3),
     ("4 points per triangle", (10, 20), 4, {}, 3),
 )
 #: strokes at which the force table along the stroke is read, m
