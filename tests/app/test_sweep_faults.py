@@ -196,3 +196,23 @@ def test_cluster_refuses_threads_per_worker_above_one(tmp_path, capsys):
     err = capsys.readouterr().err
     assert ("threads_per_worker = 2" in err or "dask-jobqueue" in err) and err.count("\n") == 1, err
     assert not (tmp_path / "o").exists()
+
+
+def test_a_retried_variant_whose_run_had_completed_is_read_back_not_run_again(tmp_path):
+    """Dask reruns a task whose worker died after the run finished but before its result reached
+    the scheduler: run_variant then reads the completed run back (same case hash and version)
+    instead of running it again; another case hash runs (here: fails on the missing case file)."""
+    from lmesim import __version__
+    from lmesim.app.sweep import run_variant
+
+    run_dir = tmp_path / "v001"
+    run_dir.mkdir()
+    done = {"status": "completed", "case_hash": "abc123", "lmesim_version": __version__,
+            "metrics": {"upset_mm": 1.25}, "wall_time_s": 3.0}
+    (run_dir / "summary.json").write_text(json.dumps(done))
+    before = (run_dir / "summary.json").stat().st_mtime_ns
+    missing = str(tmp_path / "no_such_case.toml")
+    result = run_variant(missing, str(run_dir), [], 1, digest="abc123")
+    assert result["status"] == "completed" and result["metrics"] == {"upset_mm": 1.25}
+    assert (run_dir / "summary.json").stat().st_mtime_ns == before
+    assert run_variant(missing, str(run_dir), [], 1, digest="other")["status"] in ("invalid", "error")

@@ -65,12 +65,21 @@ class SweepRecords(list):
         return pandas.DataFrame(list(self))
 
 
-def run_variant(case_path: str, out: str, overrides: list[Override], threads: int) -> dict[str, Any]:
+def run_variant(case_path: str, out: str, overrides: list[Override], threads: int,
+                digest: str | None = None) -> dict[str, Any]:
     """One variant, in a Dask worker: ``run_case`` into ``out`` with ``threads`` threads; a small summary.
 
     Never raises for a bad or failing run: the status says what happened (``invalid`` for
     an input error, ``error`` for anything unexpected), so the sweep records it and goes on.
+    With ``digest`` (the variant's case hash), a run that ``out`` already holds completed for
+    that case and this lmesim version is read back, not run again: Dask reruns a task whose
+    worker died after the run finished but before its result reached the scheduler.
     """
+    if digest is not None:
+        done = read_summary(Path(out))
+        if (done and done.get("status") == "completed" and done.get("case_hash") == digest
+                and done.get("lmesim_version") == __version__):
+            return _kept_fields(done) | {"worker_pid": os.getpid()}
     from lmesim.app.sweep_cluster import thread_environment
 
     for name, value in thread_environment(threads).items():
@@ -88,10 +97,14 @@ def run_variant(case_path: str, out: str, overrides: list[Override], threads: in
     except Exception as exc:  # noqa: BLE001 - a variant's own failure must not stop the sweep
         return {"status": "error", "message": f"{type(exc).__name__}: {exc}",
                 "wall_time_s": round(time.perf_counter() - started, 3)}
+    return _kept_fields(summary) | {"worker_pid": os.getpid()}
+
+
+def _kept_fields(summary: dict[str, Any]) -> dict[str, Any]:
+    """What a variant's record takes from its summary, as summary.json holds it (plain numbers, NaN as None)."""
     keep = ("status", "message", "wall_time_s", "steps", "metrics", "case_hash", "warnings", "end_time_s",
             "last_time_s", "lmesim_version")
-    # what summary.json holds: plain numbers (no numpy scalars), NaN as None
-    return json.loads(json.dumps({k: summary.get(k) for k in keep}, default=_number)) | {"worker_pid": os.getpid()}
+    return json.loads(json.dumps({k: summary.get(k) for k in keep}, default=_number))
 
 
 def _number(value: Any) -> Any:
@@ -285,7 +298,7 @@ def _submit_and_collect(sweep: Sweep, todo: list[Variant], root: Path, workers: 
         where = hashlib.sha256(str((root / "variants" / v.name).resolve()).encode()).hexdigest()[:8]
         key = f"lmesim-{sweep.name}-{v.name}-{digests[v.name][:12]}-{where}"  # two sweeps on one scheduler differ
         fut = client.submit(run_variant, str(sweep.case_path.resolve()), str((root / "variants" / v.name).resolve()),
-                            v.overrides, workers.threads, key=key, pure=False)
+                            v.overrides, workers.threads, digests[v.name], key=key, pure=False)
         futures[fut] = v
     bar = _bar(len(todo), sweep.name, progress)
     try:
