@@ -201,7 +201,9 @@ def test_cluster_refuses_threads_per_worker_above_one(tmp_path, capsys):
 def test_a_retried_variant_whose_run_had_completed_is_read_back_not_run_again(tmp_path):
     """Dask reruns a task whose worker died after the run finished but before its result reached
     the scheduler: run_variant then reads the completed run back (same case hash and version)
-    instead of running it again; another case hash runs (here: fails on the missing case file)."""
+    instead of running it again (a run would fail: the case file does not exist). Only the
+    read-back is called here: the run path sets the process's thread pools (a worker's), which
+    would leak into the rest of the test session."""
     from lmesim import __version__
     from lmesim.app.sweep import run_variant
 
@@ -215,4 +217,3 @@ def test_a_retried_variant_whose_run_had_completed_is_read_back_not_run_again(tm
     result = run_variant(missing, str(run_dir), [], 1, digest="abc123")
     assert result["status"] == "completed" and result["metrics"] == {"upset_mm": 1.25}
     assert (run_dir / "summary.json").stat().st_mtime_ns == before
-    assert run_variant(missing, str(run_dir), [], 1, digest="other")["status"] in ("invalid", "error")
