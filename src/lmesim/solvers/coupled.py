@@ -95,6 +95,7 @@ class CoupledProblem:
         self.symmetric = all(t.symmetric for t in self.terms)
         self._u_mask = np.zeros(body.size, dtype=bool)  # (N,) the displacement dofs
         self._u_mask[body.u_dofs] = True
+        self.kept = KeptTangent()  # the factor of modified Newton iterations: one step's at most (step)
         self._build_pattern()
         self.set_constraints(constraints)
 
@@ -139,8 +140,6 @@ class CoupledProblem:
         # the map from the pattern straight into the solver's arrays, and its symbolic analysis (once)
         self._reduced = ReducedTangent(self.indptr, self.indices, self.body.size, self._t, symmetric=self.symmetric,
                                        definite=False, solver=_solver_choice(self.solver))
-        self.kept = getattr(self, "kept", None) or KeptTangent()
-        self.kept.drop()  # a factor of the old reduction
 
     def term(self, name: str) -> Term:
         """The term called ``name``."""
@@ -257,7 +256,6 @@ class CoupledProblem:
             try:
                 done = [t.augment(z1, ctx, p, v) for t, p, v in zip(self.terms, preps, values, strict=True)]
             except AugmentationFailed as exc:
-                self.kept.drop()
                 raise NewtonFailure(replace(report, reason="diverged", iterations=total,
                                             message=f"{what}: {exc}")) from None
             if all(done):
@@ -265,7 +263,6 @@ class CoupledProblem:
             if total >= settings.max_iterations * 4:
                 break
         if not all(done):
-            self.kept.drop()
             report = replace(report, reason="diverged", iterations=total,
                              message=f"{what}: the augmented Lagrangian did not bring the penetration below its "
                                      f"tolerance in {total} Newton iterations")

@@ -33,8 +33,10 @@ from lmesim.solvers.linear import LinearSolver, checked_solve, direct_solver
 log = logging.getLogger(__name__)
 
 #: cost of an iteration with a kept factor (residual and solve) relative to a Newton iteration
-#: (residual, assembly, factorisation, solve): 0.08-0.12 s against 0.36-0.40 s at 1e4 coupled
-#: unknowns (docs/performance.md, "Modified Newton iterations")
+#: (residual, assembly, factorisation, solve), as the step-size control counts it: about 0.05 s
+#: against 0.32-0.37 s at 1e4 coupled unknowns (docs/performance.md, "Modified Newton
+#: iterations"); a third, not a sixth, because at the smaller sizes "auto" also serves a
+#: residual evaluation weighs more in an iteration
 KEPT_ITERATION_COST = 1.0 / 3.0
 
 CONVERGED, DIVERGED, STALLED, CONSTITUTIVE, LINEAR = ("converged", "diverged", "stalled",
@@ -71,7 +73,8 @@ class NewtonSettings:
 @dataclass
 class KeptTangent:
     """The factorised tangent a modified Newton iteration reuses, carried by the caller across
-    Newton solves (the augmented-Lagrangian passes of a step, and the steps of a run).
+    Newton solves (the coupled step carries it through its augmented-Lagrangian passes and drops
+    it when the next step starts).
 
     factor : the kept factorisation, or None; uses : iterations it has served;
     fresh, reused : counts of Newton iterations (a tangent built and factorised) and of

@@ -50,7 +50,7 @@ SINGLE_REFINEMENT_STEPS = 3
 #: PARDISO's own refinement (``iparm(8)``, 2 steps on every solve by default for the symmetric
 #: indefinite type, each a further solve) is off: on the 9,866-unknown coupled tangent an
 #: unrefined solve already has a relative residual of 1.6e-16 and changes the direction by 1e-14,
-#: and the solve takes a third of the time.
+#: and takes 20-22 ms against 27-62 ms with them (docs/performance.md).
 DOUBLE_REFINEMENT_STEPS = 2
 
 
