@@ -53,7 +53,7 @@ points_per_simplex = {points}
 [basis]
 gamma = 1.8
 volumetric = "{volumetric}"
-
+{support_tol}
 [material]
 preset = "P265GH_table_4_3"
 
@@ -96,6 +96,8 @@ def main() -> None:
     parser.add_argument("--reuse-tangent", choices=("on", "off"), default=None,
                         help="modified Newton iterations with a kept factor (solver.reuse_tangent; default: the "
                              "case's)")
+    parser.add_argument("--support-tol", type=float, default=None,
+                        help="the basis's support truncation TOL (basis.support_tol; default: the case's)")
     parser.add_argument("--reuse-contraction", type=float, default=None,
                         help="largest ratio of successive residual norms at which a kept tangent's step is "
                              "taken (default: the case's)")
@@ -106,6 +108,8 @@ def main() -> None:
         t = case["time"]
         overrides = {"basis": {"volumetric": args.volumetric},
                      "time": {"end_s": args.steps * t["dt_s"], "dt_max_s": t["dt_s"]}}
+        if args.support_tol is not None:
+            overrides["basis"]["support_tol"] = args.support_tol
         if "--points" in sys.argv:
             overrides["geometry"] = {"points_per_simplex": args.points}
         analysis = prepare(load_case(args.case, overrides))
@@ -113,7 +117,9 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "case.toml"
             path.write_text(CASE.format(nr=args.divisions[0], nz=args.divisions[1], end=0.1 * args.steps,
-                                       volumetric=args.volumetric, points=args.points))
+                                       volumetric=args.volumetric, points=args.points,
+                                       support_tol="" if args.support_tol is None else
+                                       f"support_tol = {args.support_tol!r}\n"))
             analysis = prepare(load_case(path))
     t_prepare = time.perf_counter() - t0
     problems = list(analysis._problems.values())
@@ -150,7 +156,7 @@ def main() -> None:
     print(f"machine: {platform.machine()} {platform.processor() or ''}, Python {platform.python_version()}")
     print(f"unknowns {analysis.body.size} (reduced {n}), material points {analysis.disc.points.count}, "
           f"solver {analysis.problem.linear_solver_name}, volumetric {args.volumetric}, "
-          f"tangent entries {analysis.body.pattern.nnz}")
+          f"tangent entries {analysis.body.pattern.nnz}, support_tol {analysis.bb.basis.support_tol:g}")
     print(f"prepare {t_prepare:.2f} s, initial state {t_initial:.2f} s; {args.steps} steps, {iterations} Newton "
           f"iterations ({fresh} with a fresh tangent, {reused} with a kept one; {checks} residual checks) in "
           f"{wall:.2f} s: {wall / max(iterations, 1):.3f} s per iteration, {wall / args.steps:.3f} s per step, "

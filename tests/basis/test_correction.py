@@ -43,9 +43,11 @@ def test_patch_test_without_correction_fails_on_irregular_set():
 
 
 @pytest.mark.parametrize("irregular", [False, True])
-@pytest.mark.parametrize("gamma", [0.8, 1.8, 8.02, 9.44])
+@pytest.mark.parametrize("gamma", [0.8, 1.8, 6.0, 8.02, 9.44])
 @pytest.mark.parametrize("points", [1, 3])
 def test_symmetric_correction_passes_the_patch_test(irregular, gamma, points):
+    # at the default truncation: from gamma 6 its radius floor matters (1.5 h instead of 1.7 h misses
+    # round-off at gamma 6 and 8.02: 5e-10, 1.2e-9)
     assert patch_test_error(patch_node_set(irregular), gamma, points, "symmetric") < 1e-10
 
 

@@ -185,5 +185,5 @@ def test_outside_hull_message_unchanged():
     nodes = grid_nodes([0.0] * 3, [1.0] * 3, [3, 3, 3])
     with pytest.raises(BasisError, match=r"point 1 at \[0.5, 0.5, 1.3\] m lies outside the convex hull"):
         LMEBasis(nodes, 1.8).evaluate(np.array([[0.5, 0.5, 0.5], [0.5, 0.5, 1.3]]), 0.3)
-    with pytest.raises(BasisError, match=r"point 0 at \[1.5\] m lies outside"):
-        LMEBasis(grid_nodes([0.0], [1.0], [5]), 1.8).evaluate(np.array([[1.5]]), 0.2)
+    with pytest.raises(BasisError, match=r"point 0 at \[1.5\] m lies outside"):  # a radius reaching 2 nodes
+        LMEBasis(grid_nodes([0.0], [1.0], [5]), 1.8, support_tol=1e-10).evaluate(np.array([[1.5]]), 0.2)

@@ -127,3 +127,19 @@ def test_sliver_simplex_converges_from_barycentric_guess():
     assert abs(sf.values.sum() - 1.0) < 1e-12
     assert np.abs(sf.interpolate(nodes) - x).max() < 1e-12
     assert np.abs(sf.gradient(nodes)[0] - np.eye(3)).max() < 1e-8
+
+
+def test_default_truncation_is_1e6_with_a_radius_floor():
+    from lmesim.basis.lme import MIN_DEFAULT_SUPPORT_RADIUS, default_support_tol
+    from lmesim.basis.neighbours import support_radius
+
+    assert default_support_tol(1.8) == 1e-6 and default_support_tol(0.8) == 1e-6
+    # formula typed from the docstring: TOL = exp(-gamma 1.7^2) once that is below 1e-6
+    assert default_support_tol(8.02) == pytest.approx(np.exp(-8.02 * 1.7**2), rel=1e-12)
+    for gamma in (0.5, 1.8, 4.0, 4.8, 6.0, 9.44, 50.0):
+        radius = support_radius(1.0, gamma, default_support_tol(gamma))
+        assert radius >= MIN_DEFAULT_SUPPORT_RADIUS * (1 - 1e-12)
+        assert radius == pytest.approx(max(np.sqrt(-np.log(1e-6) / gamma), 1.7), rel=1e-12)
+    nodes = np.random.default_rng(0).random((20, 2))
+    assert LMEBasis(nodes, 9.44).support_tol == default_support_tol(9.44)
+    assert LMEBasis(nodes, 9.44, support_tol=1e-3).support_tol == 1e-3  # a given TOL is kept

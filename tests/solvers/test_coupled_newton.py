@@ -114,16 +114,16 @@ def test_newton_converges_quadratically_on_plastic_steps(tmp_path):
 
 
 def test_newton_ends_quadratically_on_plastic_steps_of_the_nodal_patch_form(tmp_path):
-    """The last triplet of each plastic step whose residuals are all above 1e-12 (the scaled residual's
-    round-off here: a quadratic step from 2.6e-8 would reach 1e-15, it stops at 9e-13): order >= 1.8
-    (measured 2.0 and 2.03; the steps take 8 and 17 iterations against 7 and 9 pointwise: the line
-    search works longer while points yield)."""
+    """The last triplet of each plastic step whose residuals are all above 1e-11 (the scaled residual's
+    round-off here is 1e-12: a quadratic step from 2.5e-8 would reach 2e-15, it stops at 8e-13 to
+    1.2e-12): order >= 1.8 (measured 2.0 and 2.0; the steps take 8 and 12 iterations against 7 and 9
+    pointwise: the line search works longer while points yield)."""
     _, steps = _steps(tmp_path, 2, "nodal_patch")
     for s, p_max in steps:
         report = s.state["report"]
         assert p_max > 1e-3 and report.converged
         r = np.max(np.asarray(report.history), axis=1)
-        k = int(np.flatnonzero(r > 1e-12)[-1])
+        k = int(np.flatnonzero(r > 1e-11)[-1])
         order = float(np.log(r[k] / r[k - 1]) / np.log(r[k - 1] / r[k - 2]))
         assert order >= 1.8, (order, r)
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from lmesim.analyses.base import Analysis
 from lmesim.basis.body import BodyBasis, locate
-from lmesim.basis.lme import ShapeFunctions
+from lmesim.basis.lme import DEFAULT_SUPPORT_TOL, MIN_DEFAULT_SUPPORT_RADIUS, ShapeFunctions
 from lmesim.core.case import time_value
 from lmesim.core.errors import InputError
 from lmesim.core.jit import kernel_policy
@@ -88,7 +88,9 @@ BASIS = {
     "gamma": Key(float, 1.8, "LME locality parameter gamma = beta h^2 (dimensionless), in [0.2, 50]: below, the "
                  "support spans most of the body and the quadrature fails; above, LME is the linear interpolant",
                  in_range(0.2, 50.0, closed=True)),
-    "support_tol": Key(float, 1e-10, "support truncation TOL: neighbours within h sqrt(-ln TOL/gamma)",
+    "support_tol": Key(float, None, f"support truncation TOL: neighbours within h sqrt(-ln TOL/gamma) (default "
+                       f"{DEFAULT_SUPPORT_TOL:g}, less from gamma 4.8 so that the radius is at least "
+                       f"{MIN_DEFAULT_SUPPORT_RADIUS} h)",
                        in_range(0.0, 1.0)),
     "newton_tol": Key(float, 1e-14, "tolerance on the dimensionless LME residual norm, in (0, 1e-8]: a looser one "
                       "breaks partition of unity and linear reproduction",

@@ -86,7 +86,8 @@ def _plate_problem(nx, ny, perturbation=0.0, points=3, gamma=1.8):
     return ThermalProblem(bb, p["rho"], p["cap"], p["cond"], [NodalValue(node_mask(disc, "x_min"), p["t1"])])
 
 
-def _plate_history(problem, times):
+def plate_history(problem: ThermalProblem, times: np.ndarray) -> np.ndarray:
+    """Probe temperatures (K) of the conduction plate at ``times`` (s), shape (len(times), 3)."""
     probes = problem.bb.probe_shape_functions(np.column_stack([PROBES_X, np.full(3, 0.05)]))
     initial = np.full(problem.bb.disc.n_nodes, PLATE["t0"])
     initial[problem.fixed] = PLATE["t1"]  # as the runner does: the held edge starts at T1
@@ -117,7 +118,7 @@ def conduction_studies(figdir: Path) -> list[str]:
         for j in range(3):
             ax.plot(times, exact[:, j], "k--", lw=1.0, label="exact" if j == 0 else None)
         for label, cfg in configs:
-            hist = _plate_history(_plate_problem(**cfg), times)
+            hist = plate_history(_plate_problem(**cfg), times)
             err = np.abs(hist[1:] - exact[1:]).max()
             rows.append(f"| {study} | {label} | {err:.2f} | {100 * err / 500:.2f} |")
             for j in range(3):
@@ -211,25 +212,6 @@ def elasticity_convergence(figdir: Path) -> list[str]:
     return rows
 
 
-def support_tol_study() -> list[str]:
-    rows = ["| support TOL | mean neighbours | conduction plate max probe error [K] | basis time [s] |",
-            "|---|---|---|---|"]
-    times = time_grid(7200.0, 10.0, 0.2, 1.1)
-    p = PLATE
-    alpha = p["cond"] / (p["rho"] * p["cap"])
-    exact = slab_step_temperature(np.array(PROBES_X)[None, :], times[1:, None], p["length"], alpha, p["t0"], p["t1"])
-    for tol in (1e-4, 1e-6, 1e-8, 1e-10, 1e-14):
-        disc = Discretization.build(rectangle_nodes([0, 0], [0.3, 0.1], [30, 10], 0.2, 5))
-        t0 = time.perf_counter()
-        bb = BodyBasis.build(disc, 1.8, support_tol=tol)
-        dt = time.perf_counter() - t0
-        pr = ThermalProblem(bb, p["rho"], p["cap"], p["cond"], [NodalValue(node_mask(disc, "x_min"), p["t1"])])
-        hist = _plate_history(pr, times)
-        err = np.abs(hist[1:] - exact).max()
-        rows.append(f"| {tol:.0e} | {bb.sf.neighbour_counts().mean():.1f} | {err:.3f} | {dt:.3f} |")
-    return rows
-
-
 def main(argv: list[str] | None = None) -> int:
     out, report, figdir = report_arguments(__doc__, argv)
     started = time.perf_counter()
@@ -247,7 +229,9 @@ def main(argv: list[str] | None = None) -> int:
     log.info("elasticity convergence")
     elastic = elasticity_convergence(figdir)
     log.info("support tolerance study")
-    tol_rows = support_tol_study()
+    from lmesim.app.validate_support import support_tol_section
+
+    tol_section = support_tol_section(out)
     log.info("materials")
     from lmesim.app.validate_materials import materials_section
 
@@ -278,7 +262,7 @@ def main(argv: list[str] | None = None) -> int:
         machine=f"{platform.machine()}, {platform.processor() or 'cpu'}, Python {platform.python_version()}",
         elapsed=elapsed, patch="\n".join(patch), plate_err=plate["max_probe_error_K"],
         plate_pct=plate["max_probe_error_percent_of_rise"], studies="\n".join(studies),
-        conv="\n".join(conv_rows), rate=rate, elastic="\n".join(elastic), tol="\n".join(tol_rows),
+        conv="\n".join(conv_rows), rate=rate, elastic="\n".join(elastic), tol_section=tol_section,
         patch_example=examples["patch_test"]["metrics"]["F_error_L2_relative"],
     )
     # sections written by their own scripts (a study too long for make validate) are kept as they are
@@ -393,19 +377,7 @@ gradients, 3 material points per triangle:
 
 {elastic}
 
-## Support truncation TOL: accuracy and cost
-
-Conduction plate, 30 x 10 divisions perturbed by 0.2, gamma 1.8:
-
-{tol}
-
-On this problem the truncation barely touches the accuracy (the error is the
-discretisation's, not the truncation's), while the neighbour count, and with it
-the basis, assembly and memory cost, grows as sqrt(-ln TOL) squared. The default
-TOL = 1e-10 keeps the truncation far below any discretisation error and keeps the
-gradients consistent to 1e-10 (`tests/basis/test_lme.py`); 1e-6 is a fair
-choice for large runs.
-"""
+{tol_section}"""
 
 
 if __name__ == "__main__":

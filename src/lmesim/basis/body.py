@@ -11,7 +11,6 @@ from lmesim.basis.boundary import boundary_shape_functions
 from lmesim.basis.correction import corrected_gradients, symmetric_gradients
 from lmesim.basis.lme import (
     DEFAULT_NEWTON_TOL,
-    DEFAULT_SUPPORT_TOL,
     BasisError,
     LMEBasis,
     ShapeFunctions,
@@ -56,7 +55,7 @@ class BodyBasis:
         cls,
         disc: Discretization,
         gamma: float = 1.8,
-        support_tol: float = DEFAULT_SUPPORT_TOL,
+        support_tol: float | None = None,
         newton_tol: float = DEFAULT_NEWTON_TOL,
         correction: bool | str = "symmetric",
     ) -> BodyBasis:

@@ -8,6 +8,7 @@ the kernel runs (:mod:`lmesim.basis.numpy_kernels`, no numba start-up).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -28,8 +29,25 @@ from lmesim.core.jit import use_numba
 if TYPE_CHECKING:
     from scipy.spatial import cKDTree
 
-#: Default truncation tolerance of the support radius (formulation notes §1).
-DEFAULT_SUPPORT_TOL = 1e-10
+#: Default truncation tolerance of the support radius (formulation notes §1): neighbours within
+#: ``h sqrt(-ln TOL / gamma)`` (2.77 h at gamma 1.8). Chosen by measurement (docs/validation.md,
+#: "Support truncation TOL"): against 1e-10 it moves the sticking upsetting's end force by 2e-7
+#: relative and the Taylor bar's final length by 4e-5, with 0.6 x the neighbours, and a coupled
+#: Newton step at 1e4 unknowns costs a third less (docs/performance.md).
+DEFAULT_SUPPORT_TOL = 1e-6
+#: the nearest the default truncation comes to a point, in units of h: at large gamma (near-linear
+#: interpolation) a radius of 1.3-1.5 h leaves 3-4 neighbours per point, and the symmetric gradient
+#: correction's nodal system gets null modes besides the linear fields (the irregular patch test
+#: then misses round-off: 1.2e-9 at gamma 8.02, 5e-10 at gamma 6); from 1.6 h every case of
+#: tests/basis/test_correction.py is at round-off
+MIN_DEFAULT_SUPPORT_RADIUS = 1.7
+
+
+def default_support_tol(gamma: float) -> float:
+    """The truncation TOL used when none is given: :data:`DEFAULT_SUPPORT_TOL`, or less where
+    ``gamma`` is so large that it would truncate closer than :data:`MIN_DEFAULT_SUPPORT_RADIUS` h
+    (from gamma = 4.8: ``TOL = exp(-gamma 1.7^2)``, 8.6e-11 at gamma 8.02)."""
+    return min(DEFAULT_SUPPORT_TOL, math.exp(-float(gamma) * MIN_DEFAULT_SUPPORT_RADIUS**2))
 #: Default dimensionless Newton tolerance on |r| (relative to h).
 DEFAULT_NEWTON_TOL = 1e-14
 
@@ -121,7 +139,7 @@ class LMEBasis:
     nodes : (n, d) node positions, metres
     gamma : locality parameter gamma = beta h^2 (dimensionless, > 0)
     support_tol : shape function truncation value TOL: neighbours are the nodes
-        within ``h sqrt(-ln TOL / gamma)``
+        within ``h sqrt(-ln TOL / gamma)`` (None: :func:`default_support_tol`)
     newton_tol : tolerance on the dimensionless residual |r| of the multiplier
         problem (scaled with h, as the gradients' consistency requires)
     max_iter : Newton iterations before a point is reported as not converged
@@ -131,7 +149,7 @@ class LMEBasis:
         self,
         nodes: np.ndarray,
         gamma: float = 1.8,
-        support_tol: float = DEFAULT_SUPPORT_TOL,
+        support_tol: float | None = None,
         newton_tol: float = DEFAULT_NEWTON_TOL,
         max_iter: int = 100,
     ):
@@ -140,6 +158,8 @@ class LMEBasis:
             raise BasisError(f"nodes must be (n, d), got shape {self.nodes.shape}")
         if not gamma > 0:
             raise BasisError(f"gamma must be > 0, got {gamma}")
+        if support_tol is None and gamma > 0:
+            support_tol = default_support_tol(gamma)
         if not 0 < support_tol < 1:
             raise BasisError(f"support_tol must be in (0, 1), got {support_tol}")
         if not newton_tol > 0:

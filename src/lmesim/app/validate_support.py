@@ -1,0 +1,113 @@
+"""The support truncation TOL's section of ``docs/validation.md``: its effect on accuracy and cost.
+
+The LME shape functions are truncated where ``p_a < TOL``, i.e. beyond ``h sqrt(-ln TOL / gamma)``
+(formulation notes §1). The section measures what the truncation costs in accuracy on the
+conduction plate (against the closed-form slab solution) and on two shipped coupled cases at
+full size (the sticking upsetting's end force, the Taylor bar's final shape), at the default
+:data:`lmesim.basis.lme.DEFAULT_SUPPORT_TOL` and at 1e-10. Rerun alone with
+``python -m lmesim.app.validate_support --out runs/validate --report docs/validation.md``.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from pathlib import Path
+
+import numpy as np
+
+from lmesim.app.examples import examples_dir
+from lmesim.app.report import report_arguments, run_for_report, splice_section
+from lmesim.app.validate import PLATE, PROBES_X, plate_history
+from lmesim.basis.body import BodyBasis
+from lmesim.basis.lme import DEFAULT_SUPPORT_TOL
+from lmesim.geometry.discretization import Discretization
+from lmesim.geometry.nodesets import rectangle_nodes
+from lmesim.geometry.regions import node_mask
+from lmesim.physics.analytic import slab_step_temperature
+from lmesim.physics.conditions import NodalValue
+from lmesim.solvers.stepping import time_grid
+from lmesim.solvers.thermal import ThermalProblem
+
+log = logging.getLogger(__name__)
+
+HEADING = "## Support truncation TOL: accuracy and cost"
+#: the tolerances of the coupled comparison: the default and the previous default
+COUPLED_TOLS = (1e-10, DEFAULT_SUPPORT_TOL)
+
+
+def conduction_rows() -> list[str]:
+    """The conduction plate's probe error (K, against the slab solution), mean neighbour count and
+    basis time (s) at five TOLs."""
+    rows = ["| support TOL | mean neighbours | conduction plate max probe error [K] | basis time [s] |",
+            "|---|---|---|---|"]
+    times = time_grid(7200.0, 10.0, 0.2, 1.1)
+    p = PLATE
+    alpha = p["cond"] / (p["rho"] * p["cap"])
+    exact = slab_step_temperature(np.array(PROBES_X)[None, :], times[1:, None], p["length"], alpha, p["t0"], p["t1"])
+    for tol in (1e-4, 1e-6, 1e-8, 1e-10, 1e-14):
+        disc = Discretization.build(rectangle_nodes([0, 0], [0.3, 0.1], [30, 10], 0.2, 5))
+        t0 = time.perf_counter()
+        bb = BodyBasis.build(disc, 1.8, support_tol=tol)
+        dt = time.perf_counter() - t0
+        pr = ThermalProblem(bb, p["rho"], p["cap"], p["cond"], [NodalValue(node_mask(disc, "x_min"), p["t1"])])
+        err = np.abs(plate_history(pr, times)[1:] - exact).max()
+        rows.append(f"| {tol:.0e} | {bb.sf.neighbour_counts().mean():.1f} | {err:.3f} | {dt:.3f} |")
+    return rows
+
+
+def coupled_rows(out: Path) -> list[str]:
+    """The sticking upsetting (10 x 20, 3 points per triangle) and the Taylor bar at each of
+    :data:`COUPLED_TOLS`, full size, plots off."""
+    rows = ["| support TOL | upsetting end force [kN] | upsetting wall [s] | Taylor bar final length [mm] | "
+            "mushroom radius [mm] | energy residual | Taylor bar wall [s] |", "|---|---|---|---|---|---|---|"]
+    for tol in COUPLED_TOLS:
+        ov = {"basis": {"support_tol": tol}, "output": {"plots": False}}
+        up = run_for_report(examples_dir() / "hot_upsetting.toml", out / f"hot_upsetting_tol{tol:.0e}",
+                            overrides=ov, progress=False)
+        tb = run_for_report(examples_dir() / "taylor_bar.toml", out / f"taylor_bar_tol{tol:.0e}",
+                            overrides=ov, progress=False)
+        force = abs(up["metrics"]["platen_force_N:ram"]) / 1e3
+        m = tb["metrics"]
+        rows.append(f"| {tol:.0e} | {force:.4f} | {up['wall_time_s']:.1f} | {m['final_length_mm']:.4f} | "
+                    f"{m['mushroom_radius_mm']:.4f} | {m['energy_relative_residual']:.3e} | {tb['wall_time_s']:.1f} |")
+    return rows
+
+
+def support_tol_section(out: Path) -> str:
+    """The whole section (markdown), from its runs under ``out``."""
+    return f"""{HEADING}
+
+Conduction plate, 30 x 10 divisions perturbed by 0.2, gamma 1.8:
+
+{chr(10).join(conduction_rows())}
+
+On this problem the truncation barely touches the accuracy (the error is the
+discretisation's, not the truncation's), while the neighbour count, and with it
+the basis, assembly and memory cost, grows as sqrt(-ln TOL) squared.
+
+The shipped coupled cases at full size, at the default TOL = {DEFAULT_SUPPORT_TOL:.0e} and at the
+previous default 1e-10 (`examples/hot_upsetting.toml`: 10 x 20 divisions, 3 points per
+triangle; `examples/taylor_bar.toml`; wall times on the shared 2-core machine, noisy):
+
+{chr(10).join(coupled_rows(out))}
+
+The truncated functions are still exact partitions of unity with linear reproduction on their
+truncated neighbourhoods (the LME problem is solved on them), so the truncation perturbs the
+values by a small multiple of TOL (`tests/basis/test_lme.py`) and the results by far less than
+the discretisation error. The default {DEFAULT_SUPPORT_TOL:.0e} has 0.6 x the neighbours of 1e-10;
+at 1e4 unknowns a coupled Newton step costs a third less (`docs/performance.md`).
+"""
+
+
+def main(argv: list[str] | None = None) -> int:
+    out, report, _ = report_arguments(__doc__, argv)
+    splice_section(report, HEADING, support_tol_section(out))
+    log.info("wrote %s", report)
+    return 0
+
+
+if __name__ == "__main__":
+    from lmesim.app.report import run_script
+
+    run_script(main)
