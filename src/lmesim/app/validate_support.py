@@ -96,7 +96,8 @@ The truncated functions are still exact partitions of unity with linear reproduc
 truncated neighbourhoods (the LME problem is solved on them), so the truncation perturbs the
 values by a small multiple of TOL (`tests/basis/test_lme.py`) and the results by far less than
 the discretisation error. The default {DEFAULT_SUPPORT_TOL:.0e} has 0.6 x the neighbours of 1e-10;
-at 1e4 unknowns a coupled Newton step costs a third less (`docs/performance.md`).
+at 1e4 unknowns a coupled Newton step costs 15-26 % less (`docs/performance.md`).
+
 """
 
 

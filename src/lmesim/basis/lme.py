@@ -33,7 +33,7 @@ if TYPE_CHECKING:
 #: ``h sqrt(-ln TOL / gamma)`` (2.77 h at gamma 1.8). Chosen by measurement (docs/validation.md,
 #: "Support truncation TOL"): against 1e-10 it moves the sticking upsetting's end force by 2e-7
 #: relative and the Taylor bar's final length by 4e-5, with 0.6 x the neighbours, and a coupled
-#: Newton step at 1e4 unknowns costs a third less (docs/performance.md).
+#: Newton step at 1e4 unknowns costs 15-26 % less (docs/performance.md).
 DEFAULT_SUPPORT_TOL = 1e-6
 #: the nearest the default truncation comes to a point, in units of h: at large gamma (near-linear
 #: interpolation) a radius of 1.3-1.5 h leaves 3-4 neighbours per point, and the symmetric gradient
