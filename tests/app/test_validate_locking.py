@@ -101,3 +101,21 @@ def test_main_writes_its_section_into_the_report(tmp_path, monkeypatch):
     assert vl.main(["--out", str(tmp_path / "runs"), "--report", str(report)]) == 0
     text = report.read_text()
     assert "new" in text and "old" not in text and "## After\n\nkept" in text
+
+
+def test_corner_zone_adds_the_corner_points_patches():
+    from lmesim.physics.volumetric import seed_patches
+
+    radius, height, spacing = 5e-3, 10e-3, 0.5e-3
+    r, z = np.meshgrid(np.linspace(0, radius, 11), np.linspace(0, height, 21))
+    nodes = np.column_stack([r.ravel(), z.ravel()])
+    rng = np.random.default_rng(1)
+    points = np.column_stack([rng.uniform(0, radius, 4000), rng.uniform(0, height, 4000)])
+    zone = vl.corner_patch_mask(points, nodes, radius, height, spacing)
+    near = vl.corner_mask(points, radius, height, spacing)
+    _, patch = seed_patches(points, nodes)
+    assert np.all(zone[near])  # the one-spacing points are in it
+    assert zone.sum() > near.sum()  # and the rest of their patches
+    assert set(np.unique(patch[zone])) == set(np.unique(patch[near]))  # whole patches, no others
+    d = vl.corner_distance(points, radius, height) / spacing
+    assert d[zone].max() < 3.0 and not zone[d > 3.0].any()  # 2.5-spacing seeds: patches reach ~2 spacings

@@ -84,6 +84,20 @@ def patch_seeds(nodes: np.ndarray, spacing: float) -> np.ndarray:
     return np.sort(np.asarray(seeds, dtype=np.int64))
 
 
+def seed_patches(points_x: np.ndarray, nodes: np.ndarray,
+                 seed_spacing: float = SEED_SPACING) -> tuple[np.ndarray, np.ndarray]:
+    """The seed nodes (:func:`patch_seeds`) and the patch of each point, (m,) int64: the point joins
+    the patch of its nearest seed in the reference configuration; patches are numbered 0..P-1 in
+    the order of their seeds, leaving out seeds that no point is nearest to.
+
+    points_x : (m, d) and nodes : (n, d) reference positions, m
+    """
+    seeds = patch_seeds(nodes, seed_spacing)
+    _, nearest = cKDTree(nodes[seeds]).query(points_x)
+    _, patch = np.unique(nearest, return_inverse=True)
+    return seeds, patch.astype(np.int64)
+
+
 class NodalPatches:
     """The material points grouped into patches around seed nodes (reference configuration), with
     the patch-wise polynomial space of the volume change.
@@ -115,10 +129,7 @@ class NodalPatches:
         n = nodes.shape[0]
         if degree not in (0, 1):
             raise ValueError(f"degree = {degree!r}: use 0 or 1")
-        self.seeds = patch_seeds(nodes, seed_spacing)
-        _, nearest = cKDTree(nodes[self.seeds]).query(points_x)
-        _, self.patch = np.unique(nearest, return_inverse=True)
-        self.patch = self.patch.astype(np.int64)
+        self.seeds, self.patch = seed_patches(points_x, nodes, seed_spacing)
         self.n_patches = P = int(self.patch.max(initial=-1)) + 1
         self.volume = np.bincount(self.patch, weights, minlength=P)
         self.weights = weights
