@@ -12,7 +12,7 @@ a summary with ``status = "failed"``.
 import os
 from typing import Any
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 # Idle OpenMP threads sleep instead of spinning (libgomp runs numba's parallel kernels,
 # Intel's runtime runs MKL PARDISO): spinning numba workers took the cores from PARDISO

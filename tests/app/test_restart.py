@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import lmesim
 from lmesim.app.cli import main
 from lmesim.io.checkpoint import checkpoint_paths, read_checkpoint
 
@@ -267,7 +268,7 @@ def test_a_checkpoint_of_another_version_is_refused(killed, capsys, monkeypatch)
     monkeypatch.setattr(checkpoint, "__version__", "99.0.0")
     before = _snapshot(out)
     assert main(["run", str(case), "--out", str(out), "--no-progress", "--restart"]) == 2
-    _assert_one_line(capsys.readouterr().err, "99.0.0", "0.1.0")
+    _assert_one_line(capsys.readouterr().err, "99.0.0", lmesim.__version__)
     assert _snapshot(out) == before
 
 

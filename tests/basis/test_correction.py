@@ -46,9 +46,17 @@ def test_patch_test_without_correction_fails_on_irregular_set():
 @pytest.mark.parametrize("gamma", [0.8, 1.8, 6.0, 8.02, 9.44])
 @pytest.mark.parametrize("points", [1, 3])
 def test_symmetric_correction_passes_the_patch_test(irregular, gamma, points):
-    # at the default truncation: from gamma 6 its radius floor matters (1.5 h instead of 1.7 h misses
+    # at the default truncation: from gamma 6 its radius floor matters (1.5 h instead of 1.8 h misses
     # round-off at gamma 6 and 8.02: 5e-10, 1.2e-9)
     assert patch_test_error(patch_node_set(irregular), gamma, points, "symmetric") < 1e-10
+
+
+@pytest.mark.parametrize("gamma", [4.3, 4.8, 5.0])
+def test_symmetric_correction_passes_the_patch_test_where_the_radius_floor_starts(gamma):
+    # the irregular set (5 divisions, seed 3) that a 1.7 h floor failed at gamma 4.8-5 (1.8e-9, 1.1e-9:
+    # review of 67611ee); at 1.8 h it is at round-off
+    nodes = patch_node_set(True, divisions=5, seed=3)
+    assert patch_test_error(nodes, gamma, 1, "symmetric") < 1e-10
 
 
 def test_symmetric_gradients_are_linearly_consistent_and_divergence_consistent():

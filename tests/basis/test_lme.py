@@ -130,16 +130,19 @@ def test_sliver_simplex_converges_from_barycentric_guess():
 
 
 def test_default_truncation_is_1e6_with_a_radius_floor():
-    from lmesim.basis.lme import MIN_DEFAULT_SUPPORT_RADIUS, default_support_tol
+    from lmesim.basis.lme import FLOOR_FROM_GAMMA, MIN_DEFAULT_SUPPORT_RADIUS, default_support_tol
     from lmesim.basis.neighbours import support_radius
 
     assert default_support_tol(1.8) == 1e-6 and default_support_tol(0.8) == 1e-6
-    # formula typed from the docstring: TOL = exp(-gamma 1.7^2) once that is below 1e-6
-    assert default_support_tol(8.02) == pytest.approx(np.exp(-8.02 * 1.7**2), rel=1e-12)
-    for gamma in (0.5, 1.8, 4.0, 4.8, 6.0, 9.44, 50.0):
+    assert FLOOR_FROM_GAMMA == pytest.approx(np.log(1e6) / 1.8**2, rel=1e-12)  # 4.26
+    # formula typed from the docstring: TOL = exp(-gamma 1.8^2) once that is below 1e-6
+    assert default_support_tol(8.02) == pytest.approx(np.exp(-8.02 * 1.8**2), rel=1e-12)
+    for gamma in (0.5, 1.8, 4.0, 4.3, 4.8, 6.0, 9.44, 50.0):
         radius = support_radius(1.0, gamma, default_support_tol(gamma))
         assert radius >= MIN_DEFAULT_SUPPORT_RADIUS * (1 - 1e-12)
-        assert radius == pytest.approx(max(np.sqrt(-np.log(1e-6) / gamma), 1.7), rel=1e-12)
+        assert radius == pytest.approx(max(np.sqrt(-np.log(1e-6) / gamma), 1.8), rel=1e-12)
+    assert default_support_tol(1e4) > 0.0  # no underflow to an invalid TOL at huge gamma
     nodes = np.random.default_rng(0).random((20, 2))
     assert LMEBasis(nodes, 9.44).support_tol == default_support_tol(9.44)
+    assert LMEBasis(nodes, 300.0).support_tol > 0.0
     assert LMEBasis(nodes, 9.44, support_tol=1e-3).support_tol == 1e-3  # a given TOL is kept

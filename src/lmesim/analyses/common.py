@@ -15,7 +15,13 @@ import numpy as np
 
 from lmesim.analyses.base import Analysis
 from lmesim.basis.body import BodyBasis, locate
-from lmesim.basis.lme import DEFAULT_SUPPORT_TOL, MIN_DEFAULT_SUPPORT_RADIUS, ShapeFunctions
+from lmesim.basis.lme import (
+    DEFAULT_SUPPORT_TOL,
+    FLOOR_FROM_GAMMA,
+    MIN_DEFAULT_SUPPORT_RADIUS,
+    ShapeFunctions,
+    default_support_tol,
+)
 from lmesim.core.case import time_value
 from lmesim.core.errors import InputError
 from lmesim.core.jit import kernel_policy
@@ -89,8 +95,8 @@ BASIS = {
                  "support spans most of the body and the quadrature fails; above, LME is the linear interpolant",
                  in_range(0.2, 50.0, closed=True)),
     "support_tol": Key(float, None, f"support truncation TOL: neighbours within h sqrt(-ln TOL/gamma) (default "
-                       f"{DEFAULT_SUPPORT_TOL:g}, less from gamma 4.8 so that the radius is at least "
-                       f"{MIN_DEFAULT_SUPPORT_RADIUS} h)",
+                       f"{DEFAULT_SUPPORT_TOL:g}; from gamma {FLOOR_FROM_GAMMA:.2f} exp(-gamma "
+                       f"{MIN_DEFAULT_SUPPORT_RADIUS:g}^2), a radius of {MIN_DEFAULT_SUPPORT_RADIUS:g} h)",
                        in_range(0.0, 1.0)),
     "newton_tol": Key(float, 1e-14, "tolerance on the dimensionless LME residual norm, in (0, 1e-8]: a looser one "
                       "breaks partition of unity and linear reproduction",
@@ -156,6 +162,10 @@ class MeshAnalysis(Analysis):
         for key in _SHAPE_NEEDS[shape]:
             if g[key] is None:
                 raise case.error(f"[geometry] shape = {shape!r} needs {key!r} ({GEOMETRY[key].doc})")
+        basis = case.sections.get("basis")
+        if basis is not None and basis.get("support_tol", 0.0) is None:
+            # the resolved value, so that the case hash (restarts, sweeps) sees what the run uses
+            basis["support_tol"] = default_support_tol(basis["gamma"])
         dim = _SHAPE_DIM.get(shape)
         if g["origin_m"] is None and dim is not None:
             g["origin_m"] = [0.0] * dim
@@ -417,7 +427,7 @@ class MeshAnalysis(Analysis):
                                 "kind": disc.kind}
         if self.bb is not None:
             info.update(mean_neighbours=float(self.bb.sf.neighbour_counts().mean()), gamma=self.bb.basis.gamma,
-                        gradient_correction=self.bb.correction)
+                        support_tol=self.bb.basis.support_tol, gradient_correction=self.bb.correction)
         return info
 
     def axis_names(self) -> tuple[str, str]:

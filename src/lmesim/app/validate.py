@@ -262,7 +262,7 @@ def main(argv: list[str] | None = None) -> int:
         machine=f"{platform.machine()}, {platform.processor() or 'cpu'}, Python {platform.python_version()}",
         elapsed=elapsed, patch="\n".join(patch), plate_err=plate["max_probe_error_K"],
         plate_pct=plate["max_probe_error_percent_of_rise"], studies="\n".join(studies),
-        conv="\n".join(conv_rows), rate=rate, elastic="\n".join(elastic), tol_section=tol_section,
+        conv="\n".join(conv_rows), rate=rate, elastic="\n".join(elastic), tol_section=tol_section.rstrip("\n") + "\n",
         patch_example=examples["patch_test"]["metrics"]["F_error_L2_relative"],
     )
     # sections written by their own scripts (a study too long for make validate) are kept as they are

@@ -20,7 +20,7 @@ from lmesim.app.examples import examples_dir
 from lmesim.app.report import report_arguments, run_for_report, splice_section
 from lmesim.app.validate import PLATE, PROBES_X, plate_history
 from lmesim.basis.body import BodyBasis
-from lmesim.basis.lme import DEFAULT_SUPPORT_TOL
+from lmesim.basis.lme import DEFAULT_SUPPORT_TOL, FLOOR_FROM_GAMMA, MIN_DEFAULT_SUPPORT_RADIUS
 from lmesim.geometry.discretization import Discretization
 from lmesim.geometry.nodesets import rectangle_nodes
 from lmesim.geometry.regions import node_mask
@@ -32,8 +32,8 @@ from lmesim.solvers.thermal import ThermalProblem
 log = logging.getLogger(__name__)
 
 HEADING = "## Support truncation TOL: accuracy and cost"
-#: the tolerances of the coupled comparison: the default and the previous default
-COUPLED_TOLS = (1e-10, DEFAULT_SUPPORT_TOL)
+#: the tolerances of the coupled comparison: the previous default, and the default (None: the key left out)
+COUPLED_TOLS = (1e-10, None)
 
 
 def conduction_rows() -> list[str]:
@@ -58,18 +58,22 @@ def conduction_rows() -> list[str]:
 
 def coupled_rows(out: Path) -> list[str]:
     """The sticking upsetting (10 x 20, 3 points per triangle) and the Taylor bar at each of
-    :data:`COUPLED_TOLS`, full size, plots off."""
-    rows = ["| support TOL | upsetting end force [kN] | upsetting wall [s] | Taylor bar final length [mm] | "
+    :data:`COUPLED_TOLS`, full size, plots off; the TOL column is the one the run used."""
+    rows = ["| support TOL | upsetting end force [N] | upsetting wall [s] | Taylor bar final length [mm] | "
             "mushroom radius [mm] | energy residual | Taylor bar wall [s] |", "|---|---|---|---|---|---|---|"]
     for tol in COUPLED_TOLS:
-        ov = {"basis": {"support_tol": tol}, "output": {"plots": False}}
-        up = run_for_report(examples_dir() / "hot_upsetting.toml", out / f"hot_upsetting_tol{tol:.0e}",
+        ov = {"output": {"plots": False}}
+        if tol is not None:
+            ov["basis"] = {"support_tol": tol}
+        tag = "default" if tol is None else f"{tol:.0e}"
+        up = run_for_report(examples_dir() / "hot_upsetting.toml", out / f"hot_upsetting_tol_{tag}",
                             overrides=ov, progress=False)
-        tb = run_for_report(examples_dir() / "taylor_bar.toml", out / f"taylor_bar_tol{tol:.0e}",
+        tb = run_for_report(examples_dir() / "taylor_bar.toml", out / f"taylor_bar_tol_{tag}",
                             overrides=ov, progress=False)
-        force = abs(up["metrics"]["platen_force_N:ram"]) / 1e3
+        force = abs(up["metrics"]["platen_force_N:ram"])
         m = tb["metrics"]
-        rows.append(f"| {tol:.0e} | {force:.4f} | {up['wall_time_s']:.1f} | {m['final_length_mm']:.4f} | "
+        used = f"{up['support_tol']:.0e}" + (" (default)" if tol is None else "")
+        rows.append(f"| {used} | {force:.2f} | {up['wall_time_s']:.1f} | {m['final_length_mm']:.4f} | "
                     f"{m['mushroom_radius_mm']:.4f} | {m['energy_relative_residual']:.3e} | {tb['wall_time_s']:.1f} |")
     return rows
 
@@ -86,17 +90,20 @@ On this problem the truncation barely touches the accuracy (the error is the
 discretisation's, not the truncation's), while the neighbour count, and with it
 the basis, assembly and memory cost, grows as sqrt(-ln TOL) squared.
 
-The shipped coupled cases at full size, at the default TOL = {DEFAULT_SUPPORT_TOL:.0e} and at the
-previous default 1e-10 (`examples/hot_upsetting.toml`: 10 x 20 divisions, 3 points per
-triangle; `examples/taylor_bar.toml`; wall times on the shared 2-core machine, noisy):
+The shipped coupled cases at full size (both at gamma 1.0), at the previous default 1e-10 and
+at the default (the key left out; `examples/hot_upsetting.toml`: 10 x 20 divisions, 3 points
+per triangle; `examples/taylor_bar.toml`; wall times on the shared 2-core machine, noisy):
 
 {chr(10).join(coupled_rows(out))}
 
 The truncated functions are still exact partitions of unity with linear reproduction on their
 truncated neighbourhoods (the LME problem is solved on them), so the truncation perturbs the
 values by a small multiple of TOL (`tests/basis/test_lme.py`) and the results by far less than
-the discretisation error. The default {DEFAULT_SUPPORT_TOL:.0e} has 0.6 x the neighbours of 1e-10;
-at 1e4 unknowns a coupled Newton step costs 15-26 % less (`docs/performance.md`).
+the discretisation error. The default {DEFAULT_SUPPORT_TOL:.0e} has 0.6 x the neighbours of 1e-10
+at gamma 1.8; at 1e4 unknowns a coupled Newton step costs 15-26 % less (`docs/performance.md`).
+From gamma {FLOOR_FROM_GAMMA:.2f} the default TOL is smaller, so that the support radius stays
+{MIN_DEFAULT_SUPPORT_RADIUS:g} h (`basis/lme.py` `default_support_tol`; from gamma 7.2 that is wider
+than 1e-10 gave).
 
 """
 

@@ -9,6 +9,7 @@ the kernel runs (:mod:`lmesim.basis.numpy_kernels`, no numba start-up).
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -31,23 +32,31 @@ if TYPE_CHECKING:
 
 #: Default truncation tolerance of the support radius (formulation notes §1): neighbours within
 #: ``h sqrt(-ln TOL / gamma)`` (2.77 h at gamma 1.8). Chosen by measurement (docs/validation.md,
-#: "Support truncation TOL"): against 1e-10 it moves the sticking upsetting's end force by 2e-7
-#: relative and the Taylor bar's final length by 4e-5, with 0.6 x the neighbours, and a coupled
-#: Newton step at 1e4 unknowns costs 15-26 % less (docs/performance.md).
+#: "Support truncation TOL"): against 1e-10 it moves the sticking upsetting's end force by up to
+#: 7e-6 relative and the Taylor bar's final length by 4e-5, with 0.6 x the neighbours (below gamma
+#: 4.3), and a coupled Newton step at 1e4 unknowns costs 15-26 % less (docs/performance.md).
 DEFAULT_SUPPORT_TOL = 1e-6
-#: the nearest the default truncation comes to a point, in units of h: at large gamma (near-linear
-#: interpolation) a radius of 1.3-1.5 h leaves 3-4 neighbours per point, and the symmetric gradient
-#: correction's nodal system gets null modes besides the linear fields (the irregular patch test
-#: then misses round-off: 1.2e-9 at gamma 8.02, 5e-10 at gamma 6); from 1.6 h every case of
-#: tests/basis/test_correction.py is at round-off
-MIN_DEFAULT_SUPPORT_RADIUS = 1.7
+#: the nearest the default truncation comes to a point, in units of h. With the symmetric gradient
+#: correction the irregular patch test misses round-off where a tight radius meets a moderate
+#: gamma: at 1.3 h the F error is 3.5e-5, 2.6e-7, 1.4e-9, 5.7e-11 and 7e-14 at gamma 4, 6, 8.02,
+#: 9.44 and 12; at 1.7 h one of 48 irregular sets still fails at gamma 5 (1.1e-9), none from
+#: 1.75 h (review of 67611ee). Above gamma 4.3 the default TOL is therefore smaller than 1e-6
+#: (wider supports than 1e-10 gave from gamma 7.2 on).
+MIN_DEFAULT_SUPPORT_RADIUS = 1.8
+#: the gamma from which :data:`MIN_DEFAULT_SUPPORT_RADIUS` sets the default TOL (4.26)
+FLOOR_FROM_GAMMA = -math.log(DEFAULT_SUPPORT_TOL) / MIN_DEFAULT_SUPPORT_RADIUS**2
 
 
 def default_support_tol(gamma: float) -> float:
     """The truncation TOL used when none is given: :data:`DEFAULT_SUPPORT_TOL`, or less where
-    ``gamma`` is so large that it would truncate closer than :data:`MIN_DEFAULT_SUPPORT_RADIUS` h
-    (from gamma = 4.8: ``TOL = exp(-gamma 1.7^2)``, 8.6e-11 at gamma 8.02)."""
-    return min(DEFAULT_SUPPORT_TOL, math.exp(-float(gamma) * MIN_DEFAULT_SUPPORT_RADIUS**2))
+    ``gamma`` is so large (from :data:`FLOOR_FROM_GAMMA`) that it would truncate closer than
+    :data:`MIN_DEFAULT_SUPPORT_RADIUS` h: ``TOL = exp(-gamma 1.8^2)`` (5.2e-12 at gamma 8.02),
+    never below the smallest normal float (gamma above about 218 then truncates closer than 1.8 h;
+    LME is the linear interpolant there anyway)."""
+    tol = math.exp(-float(gamma) * MIN_DEFAULT_SUPPORT_RADIUS**2)
+    return max(min(DEFAULT_SUPPORT_TOL, tol), sys.float_info.min)
+
+
 #: Default dimensionless Newton tolerance on |r| (relative to h).
 DEFAULT_NEWTON_TOL = 1e-14
 

@@ -304,5 +304,6 @@ def latest_checkpoint(root: str | Path, case: Case, analysis: str) -> Checkpoint
                               f"{analysis} analysis: run without --restart")
     if meta["case_hash"] != case_hash(case):
         raise CheckpointError(f"{path}: written for another case ({case.src} or a file it reads changed since "
-                              f"the checkpoint, in a key that affects the results): run without --restart")
+                              f"the checkpoint, in a key that affects the results or a default that filled one): "
+                              f"run without --restart")
     return ck
