@@ -4,8 +4,9 @@ Run: ``.venv/bin/python benchmarks/bench_scaling.py [--sizes 10000 100000 100000
 [--skip-before-solve-above 200000]``.
 
 2D thermal conduction on the unit square, nodes of a grid perturbed by 0.2 spacing,
-Delaunay, 3 material points per triangle, gamma 1.8, support TOL 1e-10 (about 20
-neighbours), symmetric gradient correction for the matrix. Every part is timed in one
+Delaunay, 3 material points per triangle, gamma 1.8, lmesim's default support TOL (1e-6 from
+version 0.2.0, about 11 neighbours; the tables of docs/performance.md were measured at 1e-10,
+about 20), symmetric gradient correction for the matrix. Every part is timed in one
 process, "before" and "after" on the same points, back to back:
 
 ==========  ==========================================  ===========================================

@@ -572,7 +572,7 @@ def locking_section(out: Path, figdir: Path, densities=DENSITIES, points=POINTS,
     criteria.append("| every end force inside the slab band | " + " | ".join(
         f"{_mark(force_ok[f]['band'])} ({force_ok[f]['n_band'][0]} of {force_ok[f]['n_band'][1]})"
         if f in force_ok else "—" for f in forms) + " |")
-    criteria.append("| no point beyond 3 x p_avg outside the corners | "
+    criteria.append("| no point beyond 3 x p_avg outside the corner zone (corner points and their patches) | "
                     + " | ".join(_mark(pressure_ok[f]) if f in pressure_ok else "—" for f in forms) + " |")
     wall = sum(r.summary.get("wall_time_s", 0.0) for r in runs.values())
     fine = densities[-1]
@@ -673,7 +673,8 @@ the one-spacing points alone, and over all points, is given too.
 ![pressure at the end, finest density, 3 points per triangle](figures/hot_upsetting_pressure.png)
 
 Each panel has its own symmetric colour scale, up to the largest abs(p) outside the corners
-(corner points saturate; dashed circles: the corner zones). The nodal_patch field shows its
+(corner points saturate; dashed circles: one node spacing about each corner, the corner zone
+adds the rest of the patches they cut). The nodal_patch field shows its
 patches: bands about 2.5 node spacings apart (the seed spacing of docs/locking.md), the
 pressure linear within a patch and discontinuous between patches; the pointwise field
 alternates by GPa from point to point.
