@@ -215,3 +215,12 @@ def test_point_plot_of_a_one_signed_field_and_of_a_tall_mirrored_section(tmp_pat
     h, w = imread(tmp_path / "tall.png").shape[:2]
     assert h > w
     assert (tmp_path / "one.png").is_file()
+
+
+def test_a_hot_forming_run_reports_no_haz_widths_and_says_why(upset):
+    summary, _, _ = upset
+    # the cylinder starts at 1100 K, above the default HAZ temperature (1000 K): no width to measure
+    assert not any(k.startswith("haz_width") for k in summary["metrics"])
+    notes = [w for w in summary["warnings"] if "no HAZ widths" in w]
+    assert len(notes) == 1 and "1000 K" in notes[0]
+    assert not any("reaches the end of the model" in w for w in summary["warnings"])

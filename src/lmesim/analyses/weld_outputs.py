@@ -163,8 +163,13 @@ def metrics(analysis: Any, last: Step, pv: dict[str, np.ndarray]) -> dict[str, f
     if t85.size:
         out.update(max_t85_s=float(t85.max()), min_t85_s=float(t85.min()))
     disc = analysis.disc
-    if disc.kind == "axisymmetric":
-        haz = float(analysis.case["output"]["haz_temperature_K"])
+    haz = float(analysis.case["output"]["haz_temperature_K"])
+    if disc.kind == "axisymmetric" and float(analysis.case["initial"]["temperature_K"]) >= haz:
+        # a body that starts above the transformation temperature (hot forming) has no HAZ to measure
+        if not any("no HAZ widths" in w for w in analysis.warnings):
+            analysis.warnings.append(f"the body starts at or above [output] haz_temperature_K = {haz:g} K: no HAZ "
+                                     "widths are reported (every point has passed it)")
+    elif disc.kind == "axisymmetric":
         peak_nodes = nodal_average(disc, hist["peak_temperature_K"])
         u_z = analysis._nodal(last.state["state"])[0][:, 1]  # (n,) axial displacement at the nodes, m
         z0, z1 = float(disc.nodes[:, 1].min()), float(disc.nodes[:, 1].max())
@@ -172,7 +177,8 @@ def metrics(analysis: Any, last: Step, pv: dict[str, np.ndarray]) -> dict[str, f
             width = haz_width(disc.nodes, disc.simplices, peak_nodes, r, haz)
             out[f"haz_width_reference_mm:{name}"] = width * 1e3
             out[f"haz_width_mm:{name}"] = deformed_width(disc.nodes, disc.simplices, u_z, r, z0, z0 + width) * 1e3
-            if width >= (z1 - z0) * (1 - 1e-9) and not any("the HAZ reaches" in w for w in analysis.warnings):
+            if width >= (z1 - z0) * (1 - 1e-9) and not any("reaches the end of the model" in w
+                                                              for w in analysis.warnings):
                 analysis.warnings.append(f"the HAZ (peak above {haz:g} K) reaches the end of the model (z = "
                                          f"{z1 * 1e3:.4g} mm) at the {name} radius: its width is a lower bound and "
                                          "the cut's thermal condition shapes the result; lengthen the model")
