@@ -224,3 +224,16 @@ def test_a_hot_forming_run_reports_no_haz_widths_and_says_why(upset):
     notes = [w for w in summary["warnings"] if "no HAZ widths" in w]
     assert len(notes) == 1 and "1000 K" in notes[0]
     assert not any("reaches the end of the model" in w for w in summary["warnings"])
+
+
+def test_platen_pressure_is_the_end_force_over_the_current_face_disc(upset):
+    summary, out, _ = upset
+    m = summary["metrics"]
+    nodes = _last(out, "nodes")
+    x = nodes.points[:, :2]
+    X = x - nodes.point_data["u_m"][:, :2]
+    face = np.abs(X[:, 1] - X[:, 1].max()) <= 1e-12
+    radius = x[face, 0].max()
+    assert x[face, 0].min() == pytest.approx(0.0, abs=1e-12)  # the face reaches the axis: a disc
+    assert m["platen_pressure_Pa:ram"] == pytest.approx(m["platen_force_N:ram"] / (np.pi * radius**2), rel=1e-9)
+    assert -m["platen_pressure_Pa:ram"] > 100e6  # a pressed face, in Pa (not MPa)

@@ -293,6 +293,21 @@ class CoupledOutputs(MeshAnalysis):
         u_nodes, _ = self._nodal(st)
         return float((self.disc.nodes[:, 0] + u_nodes[:, 0]).max())
 
+    def _face_area(self, dofs: np.ndarray, x: np.ndarray) -> float | None:
+        """Current area (m^2) of the face a platen's dofs drive, from its nodes' current positions x (n, d):
+        in axisymmetry the annulus (axial platen) or cylinder (radial one) they span, whole ring; in 2D
+        planar their extent times 1 m; None in 3D."""
+        stride = self.body.dofmap.stride
+        nodes, comp = dofs // stride, int(dofs[0] % stride)
+        if self.disc.dim != 2:
+            return None
+        across = x[nodes, 1 - comp]
+        if self.disc.kind == "axisymmetric":
+            if comp == 1:  # a face normal to z: the annulus between its smallest and largest radius
+                return float(np.pi * (across.max() ** 2 - across.min() ** 2))
+            return float(2.0 * np.pi * x[nodes, 0].mean() * np.ptp(across))
+        return float(np.ptp(across))
+
     def _platen_values(self, st: CoupledState) -> list[tuple[str, float, float]]:
         """(name, displacement m, force N) of each rigid platen in a state."""
         return [(name, float(st.z[dofs].mean()), float(st.reaction[dofs].sum()) if st.reaction is not None else 0.0)
@@ -388,9 +403,12 @@ class CoupledOutputs(MeshAnalysis):
             out["neck_radius_mm"] = float(x[outer, 0].min() * 1e3)
         if self.disc.dim == 2:
             out["barrel_radius_m"] = float(x[:, 0].max())
-        for name, u, force in self._platen_values(st):
+        for (name, u, force), (_, dofs) in zip(self._platen_values(st), self._all_platens, strict=True):
             out[f"platen_u_m:{name}"] = u
             out[f"platen_force_N:{name}"] = force
+            area = self._face_area(np.asarray(dofs), x)
+            if area is not None and area > 0.0:
+                out[f"platen_pressure_Pa:{name}"] = force / area
         contacts = self._contact_terms()
         if contacts:
             states = st.terms or self.problem.initial_term_states()
