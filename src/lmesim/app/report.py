@@ -50,6 +50,15 @@ def report_arguments(description: str, argv: list[str] | None) -> tuple[Path, Pa
     return Path(args.out), report, figdir
 
 
+def splice_script(description: str, heading: str, section: Callable[[Path], str], argv: list[str] | None) -> int:
+    """The ``main`` of a script that rewrites one section of the report: ``section(out)`` (markdown,
+    from the runs under ``--out``) replaces the one at ``heading`` in ``--report``; exit code 0."""
+    out, report, _ = report_arguments(description, argv)
+    splice_section(report, heading, section(out))
+    log.info("wrote %s", report)
+    return 0
+
+
 def run_for_report(path: str | Path, out: str | Path, *args: Any, **kwargs: Any) -> dict[str, Any]:
     """:func:`lmesim.app.runner.run_case` for a validation script: a run stopped by a signal (Ctrl-C,
     SIGTERM: its summary says ``interrupted``) stops the script with exit code 130, where the script

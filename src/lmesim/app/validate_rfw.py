@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from lmesim.app.examples import examples_dir
-from lmesim.app.report import report_arguments, run_for_report, source_digest, splice_section
+from lmesim.app.report import run_for_report, source_digest, splice_script
 
 log = logging.getLogger(__name__)
 
@@ -145,10 +145,7 @@ def rfw_section(out: Path) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    out, report, _ = report_arguments(__doc__, argv)
-    splice_section(report, HEADING, rfw_section(out))
-    log.info("wrote %s", report)
-    return 0
+    return splice_script(__doc__, HEADING, rfw_section, argv)
 
 
 if __name__ == "__main__":

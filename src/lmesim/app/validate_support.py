@@ -10,14 +10,13 @@ full size (the sticking upsetting's end force, the Taylor bar's final shape), at
 
 from __future__ import annotations
 
-import logging
 import time
 from pathlib import Path
 
 import numpy as np
 
 from lmesim.app.examples import examples_dir
-from lmesim.app.report import report_arguments, run_for_report, splice_section
+from lmesim.app.report import run_for_report, splice_script
 from lmesim.app.validate import PLATE, PROBES_X, plate_history
 from lmesim.basis.body import BodyBasis
 from lmesim.basis.lme import DEFAULT_SUPPORT_TOL, FLOOR_FROM_GAMMA, MIN_DEFAULT_SUPPORT_RADIUS
@@ -28,8 +27,6 @@ from lmesim.physics.analytic import slab_step_temperature
 from lmesim.physics.conditions import NodalValue
 from lmesim.solvers.stepping import time_grid
 from lmesim.solvers.thermal import ThermalProblem
-
-log = logging.getLogger(__name__)
 
 HEADING = "## Support truncation TOL: accuracy and cost"
 #: the tolerances of the coupled comparison: the previous default, and the default (None: the key left out)
@@ -109,10 +106,7 @@ than 1e-10 gave).
 
 
 def main(argv: list[str] | None = None) -> int:
-    out, report, _ = report_arguments(__doc__, argv)
-    splice_section(report, HEADING, support_tol_section(out))
-    log.info("wrote %s", report)
-    return 0
+    return splice_script(__doc__, HEADING, support_tol_section, argv)
 
 
 if __name__ == "__main__":
