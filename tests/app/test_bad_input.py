@@ -814,3 +814,16 @@ def test_usage_errors_are_one_line(tmp_path, capsys, monkeypatch, argv, named):
     assert info.value.code == 2
     _assert_one_line(capsys.readouterr().err, named, "--help")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_every_analysis_is_known_after_importing_one_analysis_module_first():
+    # a fresh interpreter: importing thermomechanical registered 4 of the 5 analyses, and the
+    # loader then refused analysis = "elastic_static"
+    import subprocess
+    import sys
+
+    code = ("import lmesim.analyses.thermomechanical\n"
+            "from lmesim.analyses.base import analyses\n"
+            "print(sorted(analyses()))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert "'elastic_static'" in out and "'thermomechanical'" in out and "'thermal_transient'" in out

@@ -198,7 +198,11 @@ def register(cls: type[Analysis]) -> type[Analysis]:
 
 
 def analyses() -> dict[str, type[Analysis]]:
-    """{name: class} of every analysis (imports the shipped ones on first use)."""
-    if not _REGISTRY:
-        from lmesim.analyses import elastic, material_point, thermal, thermomechanical  # noqa: F401
+    """{name: class} of every analysis (imports the shipped ones on first use).
+
+    The shipped modules are imported whatever the registry holds already: a program that imported
+    one analysis module itself (``import lmesim.analyses.thermomechanical``) has registered only the
+    analyses that module pulls in, and must still see the others.
+    """
+    from lmesim.analyses import elastic, material_point, thermal, thermomechanical  # noqa: F401
     return dict(_REGISTRY)
