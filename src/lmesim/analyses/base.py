@@ -205,4 +205,4 @@ def analyses() -> dict[str, type[Analysis]]:
     analyses that module pulls in, and must still see the others.
     """
     from lmesim.analyses import elastic, material_point, thermal, thermomechanical  # noqa: F401
-    return dict(_REGISTRY)
+    return dict(sorted(_REGISTRY.items()))  # by name: the same order whatever was imported first
