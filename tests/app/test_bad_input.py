@@ -591,6 +591,11 @@ for key, value, words in (("dt_s", "nan", ("dt_s",)), ("dt_s", "inf", ("dt_s",))
     add(f"coupled_time_{key}_{name}".replace(".", "_").replace("-", "minus"),
         sub("coupled", "dt_s = 0.5", "dt_s = 0.5\n" + f"{key} = {value}" if key != "dt_s" else f"dt_s = {value}"),
         *words)
+for value in ("1e9", "10000.0", "0.0", "nan"):  # beyond any solid (a 1e9 K stress-free state passed with a warning)
+    add(f"coupled_stress_free_temperature_{value}".replace(".", "_"),
+        sub("coupled", 'preset = "copper_taylor_bar"',
+            f'preset = "copper_taylor_bar"\nstress_free_temperature_K = {value}'),
+        "stress_free_temperature_K")
 add("coupled_linear_solver_amg", sub("coupled", "newton_tol = 1e-8", 'newton_tol = 1e-8\nlinear_solver = "amg"'),
     "linear_solver", "superlu")
 add("coupled_linear_solver_number", sub("coupled", "newton_tol = 1e-8", "newton_tol = 1e-8\nlinear_solver = 2"),

@@ -40,8 +40,8 @@ MATERIAL = {
     "reference_temperature_K": Key(float, None, "reference temperature T_r of the free energy and of c_E, K "
                                    "(the material-point driver's stress-free temperature)", positive),
     "stress_free_temperature_K": Key(float, None, "temperature at which the given geometry is free of thermal "
-                                     "strain, K (default: [initial] temperature_K, a hot start in equilibrium)",
-                                     positive),
+                                     "strain, K, in (0, 10000) (default: [initial] temperature_K, a hot start in "
+                                     "equilibrium)", in_range(0.0, 1.0e4)),
     "modulus_temperature_coefficient_1_K": Key(float, None, "c_E in E(T) = E (1 - c_E (T - T_r)), 1/K",
                                                non_negative),
     "dissipated_fraction": Key(float, None, "dissipated share of the rate-independent plastic work, [0, 1] "
