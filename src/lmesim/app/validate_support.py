@@ -99,7 +99,7 @@ values by a small multiple of TOL (`tests/basis/test_lme.py`) and the results by
 the discretisation error. The default {DEFAULT_SUPPORT_TOL:.0e} has 0.6 x the neighbours of 1e-10
 at gamma 1.8; at 1e4 unknowns a coupled Newton step costs 15-26 % less (`docs/performance.md`).
 From gamma {FLOOR_FROM_GAMMA:.2f} the default TOL is smaller, so that the support radius stays
-{MIN_DEFAULT_SUPPORT_RADIUS:g} h (`basis/lme.py` `default_support_tol`; from gamma 7.2 that is wider
+{MIN_DEFAULT_SUPPORT_RADIUS:g} h (`basis/lme.py` `default_support_tol`; from gamma 7.1 that is wider
 than 1e-10 gave).
 
 """

@@ -41,7 +41,7 @@ DEFAULT_SUPPORT_TOL = 1e-6
 #: gamma: at 1.3 h the F error is 3.5e-5, 2.6e-7, 1.4e-9, 5.7e-11 and 7e-14 at gamma 4, 6, 8.02,
 #: 9.44 and 12; at 1.7 h one of 48 irregular sets still fails at gamma 5 (1.1e-9), none from
 #: 1.75 h (review of 67611ee). Above gamma 4.3 the default TOL is therefore smaller than 1e-6
-#: (wider supports than 1e-10 gave from gamma 7.2 on).
+#: (wider supports than 1e-10 gave from gamma 7.1 on).
 MIN_DEFAULT_SUPPORT_RADIUS = 1.8
 #: the gamma from which :data:`MIN_DEFAULT_SUPPORT_RADIUS` sets the default TOL (4.26)
 FLOOR_FROM_GAMMA = -math.log(DEFAULT_SUPPORT_TOL) / MIN_DEFAULT_SUPPORT_RADIUS**2
